@@ -20,8 +20,8 @@ from __future__ import annotations
 import shutil
 import struct
 import sys
-import warnings
 import tempfile
+import warnings
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path

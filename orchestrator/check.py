@@ -10,7 +10,8 @@
 
 References are CSV files in the FMI cross-check layout.  Their columns are either
 full result names (``plant.q1``) or an FMU's own variable names (``q1``), which are
-looked up under ``instance`` (``ToraPlant_ref.csv`` -> ``plant``).
+looked up under ``instance`` (which reference belongs to which instance is the
+caller's knowledge; see :mod:`orchestrator.tora.references`).
 """
 
 from __future__ import annotations
@@ -21,9 +22,9 @@ from typing import Sequence
 
 import numpy as np
 
-from .master import MasterError
+from .protocol import MasterError
 
-__all__ = ["CheckReport", "SignalCheck", "check_result", "default_references", "read_cross_check_csv"]
+__all__ = ["CheckReport", "SignalCheck", "check_all", "check_result", "read_cross_check_csv"]
 
 
 @dataclass
@@ -128,41 +129,6 @@ def check_result(
             SignalCheck(column, float(errors[worst]), float(t_ref[worst]), tolerance, float(np.mean(outside)))
         )
     return report
-
-
-def default_references(result_path: Path) -> list[tuple[Path, str]]:
-    """The committed references of the default scenario for the result's mode.
-
-    The mode is read from the result: any cycle with adaptivity on means the
-    adaptive run.
-    """
-    from fmus.build import FMU_FOLDER
-
-    from .tora import INSTANCE_OF_MODEL
-
-    result = read_cross_check_csv(result_path)
-    column = "controller.adaptivity_on"
-    if column not in result.dtype.names:
-        raise MasterError(f"{result_path}: no column {column!r}; name the reference with --reference")
-    mode = "adaptive" if np.any(result[column] != 0) else "non_adaptive"
-    references = []
-    for model, instance in INSTANCE_OF_MODEL.items():
-        folder = FMU_FOLDER / model if mode == "adaptive" else FMU_FOLDER / model / "non_adaptive"
-        path = folder / f"{model}_ref.csv"
-        if not path.exists():
-            raise MasterError(f"{path}: missing reference (regenerate with 'tora-cosim references')")
-        references.append((path, instance))
-    return references
-
-
-def instance_for(reference: Path, explicit: str | None) -> str | None:
-    """The instance a reference file belongs to: given, or from its <Model>_ref name."""
-    from .tora import INSTANCE_OF_MODEL
-
-    if explicit is not None:
-        return explicit
-    model = Path(reference).name.removesuffix("_ref.csv")
-    return INSTANCE_OF_MODEL.get(model)
 
 
 def check_all(

@@ -18,9 +18,9 @@ from typing import Sequence
 
 import numpy as np
 
-from .master import MasterError, StepFailed
+from .protocol import MasterError, StepFailed
 
-__all__ = ["FmuError", "FmuSlave", "FmuRefused", "extracted", "read_fmu_description", "remove_extracted"]
+__all__ = ["FmuError", "FmuRefused", "FmuSlave", "extracted", "parse_value", "read_fmu_description", "remove_extracted"]
 
 LOG = logging.getLogger("tora_cosim.fmu")
 
@@ -107,7 +107,7 @@ def read_fmu_description(path: Path):
         raise FmuError(f"{path}: unreadable modelDescription.xml ({first_line})") from None
 
 
-def _parse_value(kind: str, value: object, where: str):
+def parse_value(kind: str, value: object, where: str):
     """A start value from text or Python, checked against the variable type."""
     if kind == "Real":
         try:
@@ -193,6 +193,10 @@ class _Port:
         contiguous = self.count and positions == list(range(positions[0], positions[0] + self.count))
         self.span = slice(positions[0], positions[0] + self.count) if contiguous else self.positions
         self.function = function
+
+
+#: The methods of the Python loop; a slave that has its own is not stepped in C.
+_STEPPING_METHODS = ("write_inputs", "do_step", "read_outputs", "read_connected")
 
 
 class FmuSlave:
@@ -288,7 +292,15 @@ class FmuSlave:
         write_inputs, do_step and read_outputs (read_connected if ``lean``) make them:
         ``(component, fmi2DoStep, sets, gets)``, each set or get ``(name, type,
         function, vrs, positions)`` with positions in ``input_names`` (sets) or
-        ``output_names`` (gets); the name is the one a failure reports."""
+        ``output_names`` (gets); the name is the one a failure reports.
+
+        None (step me in Python) before instantiation, after fmi2Fatal, and for a
+        subclass or instance that overrides one of the stepping methods."""
+        if self._component is None or self._fatal:
+            return None
+        for name in _STEPPING_METHODS:
+            if getattr(type(self), name) is not getattr(FmuSlave, name) or name in vars(self):
+                return None
 
         def entry(port, real_name):
             name = real_name if port.kind == "Real" else port.function.__name__
@@ -314,7 +326,7 @@ class FmuSlave:
             function, vrs, count, pointer = call
             status = function(self._component, vrs, count, pointer)
             if status > 1:
-                self._fail("fmi2GetReal", status)
+                self.fail("fmi2GetReal", status)
         self._read_ports(others)
 
     def _read_ports(self, ports) -> None:
@@ -322,7 +334,7 @@ class FmuSlave:
         for port in ports:
             status = port.function(self._component, port.vrs, port.count, port.buffer)
             if status > 1:
-                self._fail(port.function.__name__, status)
+                self.fail(port.function.__name__, status)
             self.outputs[port.span] = port.view
 
     def _ports(self, names: list[str], functions: dict[str, str]) -> list[_Port]:
@@ -404,7 +416,7 @@ class FmuSlave:
                     f"{self.name}.{name}: causality {variable.causality} cannot be set (only parameters, inputs"
                     " and variables with a start value)"
                 )
-            parsed = _parse_value(variable.type, value, f"{self.name}.{name}")
+            parsed = parse_value(variable.type, value, f"{self.name}.{name}")
             vr = [variable.valueReference]
             setter = {
                 "Real": self.fmu.setReal,
@@ -413,7 +425,7 @@ class FmuSlave:
                 "Boolean": self.fmu.setBoolean,
                 "String": self.fmu.setString,
             }[variable.type]
-            self._call(f"setting {name} = {value!r}", lambda: setter(vr, [parsed]))
+            self._call(f"setting {name} = {value!r}", lambda setter=setter, vr=vr, parsed=parsed: setter(vr, [parsed]))
 
     def enter_initialization(self) -> None:
         self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
@@ -429,7 +441,7 @@ class FmuSlave:
         if real is not None:
             status = real.function(self._component, real.vrs, real.count, self._real_out_pointer)
             if status > 1:
-                self._fail("fmi2GetReal", status)
+                self.fail("fmi2GetReal", status)
         self._read_ports(self._other_out)
 
     def write_inputs(self) -> None:
@@ -440,19 +452,21 @@ class FmuSlave:
                 self._real_in_values[:] = inputs[real.positions]
             status = real.function(self._component, real.vrs, real.count, self._real_in_pointer)
             if status > 1:
-                self._fail("fmi2SetReal", status)
+                self.fail("fmi2SetReal", status)
         for port in self._other_in:
             np.rint(inputs[port.span], out=port.view, casting="unsafe")
             status = port.function(self._component, port.vrs, port.count, port.buffer)
             if status > 1:
-                self._fail(port.function.__name__, status)
+                self.fail(port.function.__name__, status)
 
     def do_step(self, time: float, step_size: float) -> None:
         status = self._do_step(self._component, time, step_size, 1)
         if status > 1:
-            self._fail("fmi2DoStep", status, time)
+            self.fail("fmi2DoStep", status, time)
 
-    def _fail(self, what: str, status: int, time: float = math.nan) -> None:
+    def fail(self, what: str, status: int, time: float = math.nan) -> None:
+        """Raise the StepFailed for a call that returned ``status`` (after fmi2Fatal the
+        instance is never called again)."""
         self._fatal = self._fatal or status >= 4
         name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"status {status}"
         raise StepFailed(self.name, time, name, f"{what}: {self._last_message()}")

@@ -9,9 +9,9 @@ them from C, a chunk of steps at a time, with exactly the Python loop's semantic
   and loads it; any failure (no compiler, no writable cache, a load error) means
   None and one debug log line;
 * :func:`kernel_for` gives a :class:`Kernel` for an Execution's slaves when every
-  one is an :class:`~orchestrator.fmu_slave.FmuSlave` with its own stepping methods
-  (a subclass or an instance that overrides one keeps the Python loop) and the library
-  is there; ``TORA_COSIM_PURE_PYTHON=1`` forces the Python loop.
+  one offers its raw FMI calls through ``stepping_calls`` (the optional part of
+  :class:`~orchestrator.protocol.Slave`; a slave that answers None keeps the Python
+  loop) and the library is there; ``TORA_COSIM_PURE_PYTHON=1`` forces the Python loop.
 """
 
 from __future__ import annotations
@@ -30,16 +30,12 @@ from typing import Sequence
 
 import numpy as np
 
-from .fmu_slave import FmuSlave
-
 __all__ = ["CHUNK", "Kernel", "cache_folder", "kernel_for", "library"]
 
 LOG = logging.getLogger("tora_cosim.stepper")
 SOURCE = Path(__file__).with_name("_stepper.c")
 CFLAGS = ["-O2", "-shared", "-fPIC", "-std=c99", "-Wall", "-Wextra", "-ffp-contract=off"]
 CHUNK = 1000  # the most steps per kernel call (rows buffer size)
-# The methods of the Python loop; a slave that has its own keeps the Python loop.
-_STEPPING = ("write_inputs", "do_step", "read_outputs", "read_connected")
 
 
 # -- the C structures (orchestrator/_stepper.c) -------------------------------------------
@@ -129,15 +125,17 @@ def kernel_for(slaves: Sequence, wiring: Sequence, values: np.ndarray, jacobi: b
     per slave (offset of its outputs in ``values``, value index of each input)."""
     if os.environ.get("TORA_COSIM_PURE_PYTHON", "") not in ("", "0"):
         return None
+    calls = []
     for slave in slaves:
-        if not isinstance(slave, FmuSlave) or slave._component is None:
-            return None
-        if any(getattr(type(slave), name) is not getattr(FmuSlave, name) or name in vars(slave) for name in _STEPPING):
-            return None  # a subclass or the instance steps in its own way
+        offer = getattr(slave, "stepping_calls", None)
+        found = offer(lean) if offer is not None else None
+        if found is None:
+            return None  # this slave steps through its Python methods
+        calls.append(found)
     lib = library()
     if lib is None:
         return None
-    return Kernel(lib, slaves, wiring, values, jacobi, start_time, step_size, lean)
+    return Kernel(lib, slaves, calls, wiring, values, jacobi, start_time, step_size, lean)
 
 
 class Kernel:
@@ -145,7 +143,7 @@ class Kernel:
     references, index arrays and buffers.  ``rows`` (CHUNK x values) receives the
     values after each step unless ``lean``."""
 
-    def __init__(self, lib, slaves, wiring, values, jacobi, start_time, step_size, lean) -> None:
+    def __init__(self, lib, slaves, calls, wiring, values, jacobi, start_time, step_size, lean) -> None:
         self.slaves = list(slaves)
         self.rows = None if lean else np.empty((CHUNK, values.size))
         self.max_chunk = CHUNK
@@ -153,8 +151,7 @@ class Kernel:
         self._keep: list = []  # everything the C tables point to
         self._names: list[list[str]] = []  # per slave: the call names, sets then gets
         table = (_Slave * len(self.slaves))()
-        for entry, slave, (offset, sources) in zip(table, self.slaves, wiring):
-            component, do_step, sets, gets = slave.stepping_calls(lean)
+        for entry, (component, do_step, sets, gets), (offset, sources) in zip(table, calls, wiring):
             sources = np.asarray(sources, dtype=np.intp)
             calls = [self._call(c, sources[c[4]]) for c in sets]
             calls += [self._call(c, offset + np.asarray(c[4], dtype=np.intp)) for c in gets]
@@ -201,6 +198,6 @@ class Kernel:
         index, call, status = failure
         slave = self.slaves[index]
         if call < 0:
-            slave._fail("fmi2DoStep", status, time)
+            slave.fail("fmi2DoStep", status, time)
         else:
-            slave._fail(self._names[index][call], status)
+            slave.fail(self._names[index][call], status)

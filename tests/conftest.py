@@ -1,23 +1,42 @@
-"""Shared fixtures: the project's FMUs and system file, built once per test session
-into a temporary folder (integration tests always use freshly built FMUs)."""
+"""Shared fixtures and the test tiers.
+
+The project's FMUs and system file are built once per test session into a temporary
+folder (integration tests always use freshly built FMUs).  Tiers are markers, set
+here from what a test uses, so that ``pytest -m "not integration"`` is the fast loop:
+
+* ``integration``: uses the built FMUs (the fixtures below) or builds FMUs itself;
+* ``fmu_build``: builds FMUs (pythonfmu, a C compiler) into a temporary folder;
+* ``third_party``: another vendor's master or FMU (set in those modules).
+"""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-# The plant's physics module lives in its FMU folder, as it ships in the FMU.
-sys.path.insert(0, str(ROOT / "fmus" / "ToraPlant"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+#: Fixtures whose use makes a test an integration test (they build real FMUs).
+BUILDING_FIXTURES = {"built", "system_file"}
+#: Test modules that build FMUs of their own (helpers.pythonfmu_build, the native builds).
+BUILDING_MODULES = {"test_native_plant", "test_robustness", "test_stepper", "test_swapping",
+                    "test_third_party_masters", "test_vendor_fmus", "test_fmus"}
+
+
+def pytest_collection_modifyitems(items) -> None:
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1] if item.module else ""
+        builds = bool(BUILDING_FIXTURES & set(item.fixturenames)) or module in BUILDING_MODULES
+        if builds:
+            item.add_marker(pytest.mark.fmu_build)
+            item.add_marker(pytest.mark.integration)
+        if item.get_closest_marker("third_party"):
+            item.add_marker(pytest.mark.integration)
 
 
 @pytest.fixture(scope="session")
 def built(tmp_path_factory) -> Path:
     """A folder with ToraPlant.fmu, SsgfptController.fmu and ToraClosedLoop.ssp."""
-    from orchestrator.tora import build_default_system
+    from orchestrator.tora.system import build_default_system
 
     out = tmp_path_factory.mktemp("build")
     build_default_system(out)

@@ -6,7 +6,7 @@ import sys
 import pandas as pd
 import pytest
 
-from orchestrator.cli import main
+from orchestrator.tora.cli import main
 
 
 def test_build_writes_the_fmus_and_the_system(tmp_path, capsys):
@@ -61,7 +61,7 @@ def test_the_command_runs_and_exits_cleanly_in_its_own_process(system_file, tmp_
     """A whole process: the FMUs' libraries stay loaded until exit, which must not crash."""
     for attempt in range(3):
         completed = subprocess.run(
-            [sys.executable, "-m", "orchestrator.cli", "run", "--system", str(system_file), "--stop-time", "2",
+            [sys.executable, "-m", "orchestrator.tora.cli", "run", "--system", str(system_file), "--stop-time", "2",
              "--output", str(tmp_path / f"run{attempt}.csv")],
             capture_output=True, text=True, timeout=300,
         )

@@ -4,9 +4,9 @@ oracle (tests/oracle.py: scipy DOP853 plant, controller written from design.md).
 import numpy as np
 import pytest
 
-import oracle
 from orchestrator.api import simulate
-from orchestrator.metrics import cycle_table
+from orchestrator.tora.metrics import cycle_table
+from tests import oracle
 
 STOP = 6.0  # one full rotation of the slots and the start of the next
 

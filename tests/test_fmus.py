@@ -10,7 +10,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-import oracle
+from tests import oracle
 
 MODELS = ("ToraPlant", "SsgfptController")
 

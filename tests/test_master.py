@@ -2,8 +2,8 @@
 
 import pytest
 
-from fakes import FakeSlave, ListObserver
 from orchestrator.master import Connection, Execution, MasterError, StepFailed, steps_between
+from tests.fakes import FakeSlave, ListObserver
 
 
 def counter_and_follower(log=None):

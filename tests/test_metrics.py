@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.metrics import axis_metrics, cycle_table, rms, slot_ends, tracking_rms
+from orchestrator.tora.metrics import axis_metrics, cycle_table, rms, slot_ends, tracking_rms
 
 
 def synthetic_frame(n=12, axis_pattern=None, q1=None, qN1=None, adaptivity=None, ddq_des=None, ddq1=None):
@@ -73,7 +73,7 @@ def test_axis_metrics_can_use_another_runs_adaptive_cycles():
 
 def test_tracking_observer_sums_the_same_errors_as_the_table(system_file):
     from orchestrator.api import simulate
-    from orchestrator.metrics import TrackingObserver
+    from orchestrator.tora.metrics import TrackingObserver
 
     tracking = TrackingObserver()
     frame = simulate(system_file, stop_time=3.0, observers=[tracking])

@@ -27,8 +27,9 @@ from fmpy.validation import validate_fmu
 
 from fmus import native_build
 from fmus.native_build import CompilerNotFound, NativeBuildError, build_native_plant
-from orchestrator import api, tora
-from toraplant_physics import PlantParameters
+from orchestrator import api
+from orchestrator.tora import system as tora
+from tests.plant import PlantParameters
 
 OUTPUTS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in (1, 2, 3)]
 HAVE_CC = shutil.which("cc") is not None
@@ -66,7 +67,9 @@ class Slave:
         self.fmu.setupExperiment(startTime=0.0)
 
     def _log(self, env, instance, status, category, message) -> None:
-        decode = lambda text: text.decode("utf-8", "replace") if text else ""
+        def decode(text):
+            return text.decode("utf-8", "replace") if text else ""
+
         self.messages.append((status, decode(category), decode(message)))
 
     def raw(self, function: str, *args) -> int:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from toraplant_physics import DormandPrince45, IntegrationError, PlantParameters, ToraDynamics
+from tests.plant import DormandPrince45, IntegrationError, PlantParameters, ToraDynamics
 
 EXACT = dict(M=5.0, L=1.0, m=2.0, Theta=6.0, g=9.81)
 

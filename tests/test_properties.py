@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from controller import ControlLaw, ControllerParameters, CycleResult, InputError, Ssgfpt
 from orchestrator.fmu_slave import FmuError, read_fmu_description
 from orchestrator.ssp import SspError, load_ssp
-from toraplant_physics import DormandPrince45, IntegrationError, PlantParameters, ToraDynamics
+from tests.plant import DormandPrince45, IntegrationError, PlantParameters, ToraDynamics
 
 positive = st.floats(min_value=0.05, max_value=50.0)
 angle = st.floats(min_value=-math.pi, max_value=math.pi)

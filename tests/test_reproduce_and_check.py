@@ -6,9 +6,10 @@ import pandas as pd
 import pytest
 
 from orchestrator.api import simulate
-from orchestrator.check import check_result, default_references
-from orchestrator.cli import main
-from orchestrator.reproduce import reproduce
+from orchestrator.check import check_result
+from orchestrator.tora.cli import main
+from orchestrator.tora.references import default_references
+from orchestrator.tora.reproduce import reproduce
 
 
 @pytest.fixture(scope="module")

@@ -13,14 +13,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from helpers import DATA, pythonfmu_build
-from orchestrator.cli import main
-from orchestrator.fmu_slave import FmuSlave, FmuRefused
+from orchestrator.fmu_slave import FmuRefused, FmuSlave
 from orchestrator.master import Execution, StepFailed
 from orchestrator.ssp import ComponentSpec, SystemSpec, write_ssp
+from orchestrator.tora.cli import main
+from tests.helpers import DATA, pythonfmu_build
 
 ROOT = Path(__file__).resolve().parents[1]
-CLI = [sys.executable, "-m", "orchestrator.cli"]
+CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
 
 
 def initialized(fmu: Path, name: str, values: dict, inputs=()):

@@ -10,11 +10,11 @@ import zipfile
 import numpy as np
 import pytest
 
-from helpers import DATA, pythonfmu_build
-from orchestrator import api, stepper
+from orchestrator import api, session, stepper
 from orchestrator.fmu_slave import FmuSlave
 from orchestrator.master import Connection, Execution, MasterError, StepFailed
 from orchestrator.observers import Recorder
+from tests.helpers import DATA, pythonfmu_build
 
 pytestmark = pytest.mark.skipif(stepper.library() is None, reason="no C compiler: the kernel cannot be built")
 
@@ -157,7 +157,7 @@ def test_a_slave_that_steps_in_its_own_way_keeps_the_python_loop(system_file, mo
 
     monkeypatch.delenv("TORA_COSIM_PURE_PYTHON", raising=False)
     for cls, loop in ((Shifted, "python"), (Plain, "kernel")):
-        monkeypatch.setattr(api, "FmuSlave", cls)
+        monkeypatch.setattr(session, "FmuSlave", cls)
         used.clear()
         api.simulate(system_file, stop_time=0.1)
         assert set(used) == {loop}, cls

@@ -6,10 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import DATA, pythonfmu_build
 from orchestrator.api import simulate
-from orchestrator.cli import main
 from orchestrator.master import MasterError
+from orchestrator.tora.cli import main
+from tests.helpers import DATA, pythonfmu_build
 
 ROOT = Path(__file__).resolve().parents[1]
 STOP = 6.0

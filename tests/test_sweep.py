@@ -21,13 +21,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-pytest.importorskip("distributed")
-pytest.importorskip("pyarrow")
-
-from orchestrator.api import simulate  # noqa: E402
-from orchestrator.cli import main  # noqa: E402
-from orchestrator.metrics import axis_metrics, cycle_table  # noqa: E402
-from orchestrator.sweep import (  # noqa: E402
+from orchestrator.api import simulate
+from orchestrator.tora.cli import main
+from orchestrator.tora.metrics import axis_metrics, cycle_table
+from orchestrator.tora.sweep import (
     AXIS_METRICS,
     SweepError,
     SystemInfo,

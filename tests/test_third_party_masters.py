@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.third_party
+
 STEP = 0.001
 STOP = 30.0
 STEPS = 30000
@@ -136,7 +138,7 @@ class _Run:
 
 def _ours(system_file: Path, clock_of=None, **options) -> np.ndarray:
     """Our master's Jacobi run (rows after steps 1..), optionally on another master's clock."""
-    from orchestrator import api
+    from orchestrator import api, session
     from orchestrator.fmu_slave import FmuSlave
 
     defaults = dict(stop_time=STOP, algorithm="jacobi", parameters={"controller.response_delay": 1})
@@ -154,7 +156,7 @@ def _ours(system_file: Path, clock_of=None, **options) -> np.ndarray:
                 super().do_step(t, clock_of(k + 1) - t)
 
         with pytest.MonkeyPatch.context() as patch:
-            patch.setattr(api, "FmuSlave", Clocked)
+            patch.setattr(session, "FmuSlave", Clocked)
             frame = api.simulate(system_file, **defaults)
     return frame[COLUMNS].to_numpy()[1:]
 
@@ -252,7 +254,8 @@ def ssp_without_default_set(built, tmp_path_factory) -> Path:
     from fmpy import read_model_description
 
     from orchestrator.ssp import ComponentSpec, SystemSpec, fmu_connectors, write_ssp
-    from orchestrator.tora import INSTANCE_OF_MODEL, JACOBI_PARAMETER_SET, closed_loop_connections
+    from orchestrator.tora.constants import INSTANCE_OF_MODEL, JACOBI_PARAMETER_SET
+    from orchestrator.tora.system import closed_loop_connections
 
     connections = closed_loop_connections()
     components = []

@@ -6,7 +6,7 @@ import random
 import pytest
 
 from controller import ApproximateModel, SinusoidalMotion, desired_acceleration
-from toraplant_physics import ToraDynamics
+from tests.plant import ToraDynamics
 
 
 def test_nominal_derivatives_are_exact():

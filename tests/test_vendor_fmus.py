@@ -11,6 +11,10 @@ import json
 import subprocess
 import sys
 
+import pytest
+
+pytestmark = pytest.mark.third_party
+
 SCRIPT = r"""
 import json, sys
 from pathlib import Path

@@ -6,7 +6,7 @@ controller's order; do_step returns True at once.  Built with plain `pythonfmu b
 by benchmarks/null_fmus/build.py.
 """
 
-from pythonfmu import DefaultExperiment, Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 
 INPUTS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in (1, 2, 3)]
 

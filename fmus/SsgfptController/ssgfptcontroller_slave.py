@@ -19,11 +19,11 @@ from ssgfptcontroller_support import (
     Real,
     capture_state,
     current_parameters,
-    refuse,
-    report,
     describe,
+    refuse,
     register_parameters,
     register_signals,
+    report,
     restore_variables,
 )
 

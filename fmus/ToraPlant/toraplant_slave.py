@@ -24,9 +24,9 @@ from toraplant_support import (
     capture_state,
     current_parameters,
     refuse,
-    report,
     register_parameters,
     register_signals,
+    report,
     restore_variables,
 )
 

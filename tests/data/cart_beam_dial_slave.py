@@ -5,9 +5,8 @@ The dynamics module ships as ``cbd_dynamics`` (a copy of the project's physics u
 another name); the build in tests/test_swapping.py writes WITH_ACCELERATIONS below.
 """
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
-
 from cbd_dynamics import DormandPrince45, ToraDynamics
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
 WITH_ACCELERATIONS = True
 

@@ -1,41 +1,28 @@
 """The project's own system: the TORA plant and the SSGFPT controller in closed loop.
 
-This is the one place in the orchestrator that knows TORA: the default system
-(design.md section 4), how to build it, and how to read tracking errors from its
-result columns.
+The default system (docs/design.md, "Coupling") and how to build it.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from .master import Connection
-from .ssp import ComponentSpec, SystemSpec, fmu_connectors, write_ssp
+from ..protocol import Connection
+from ..ssp import ComponentSpec, SystemSpec, fmu_connectors, write_ssp
+from .constants import (
+    AXES,
+    DEFAULT_BUILD_DIR,
+    DEFAULT_STEP_SIZE,
+    DEFAULT_STOP_TIME,
+    INSTANCE_OF_MODEL,
+    JACOBI_PARAMETER_SET,
+    SYSTEM_FILE,
+)
 
-__all__ = [
-    "DEFAULT_BUILD_DIR",
-    "DEFAULT_STEP_SIZE",
-    "DEFAULT_STOP_TIME",
-    "INSTANCE_OF_MODEL",
-    "REFERENCE_COLUMNS",
-    "JACOBI_PARAMETER_SET",
-    "SYSTEM_FILE",
-    "build_default_system",
-    "closed_loop_connections",
-]
+__all__ = ["build_default_system", "build_products", "closed_loop_connections", "default_system"]
 
-DEFAULT_BUILD_DIR = Path("build")
-SYSTEM_FILE = "ToraClosedLoop.ssp"
-DEFAULT_STEP_SIZE = 0.001
-DEFAULT_STOP_TIME = 30.0
-#: Named parameter set for Jacobi masters (Q1 lags one step, design.md section 2).
-JACOBI_PARAMETER_SET = "jacobi"
-
-SIGNALS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in (1, 2, 3)]
-#: FMU model name -> instance name in the default system (stepping order).
-INSTANCE_OF_MODEL = {"SsgfptController": "controller", "ToraPlant": "plant"}
-#: Reduced columns kept in the committed reference results, per model.
-REFERENCE_COLUMNS = {"ToraPlant": ["q1", "q2", "q3"], "SsgfptController": ["Q1"]}
+#: What the plant sends to the controller.
+SIGNALS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in AXES]
 
 
 def closed_loop_connections(controller: str = "controller", plant: str = "plant") -> list[Connection]:
@@ -74,3 +61,17 @@ def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True)
         default_parameter_set=JACOBI_PARAMETER_SET,
     )
     return write_ssp(out_dir / SYSTEM_FILE, system)
+
+
+def default_system(build_dir: Path = DEFAULT_BUILD_DIR) -> Path:
+    """build/ToraClosedLoop.ssp, built first if it is missing."""
+    path = Path(build_dir) / SYSTEM_FILE
+    if not path.exists():
+        build_default_system(Path(build_dir), native=False)  # the C plant is not part of it
+    return path
+
+
+def build_products(out_dir: Path = DEFAULT_BUILD_DIR) -> list[Path]:
+    """``tora-cosim build``: every FMU and system file, built into out_dir."""
+    ssp = build_default_system(Path(out_dir))
+    return sorted(Path(out_dir).glob("*.fmu")) + [ssp]

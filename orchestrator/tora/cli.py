@@ -14,9 +14,9 @@ import sys
 from pathlib import Path
 from typing import Callable, Sequence
 
-from . import __version__
-from .master import ALGORITHMS, MasterError, StepFailed
-from .observers import StopOnSignal
+from .. import __version__
+from ..protocol import ALGORITHMS, MasterError, StepFailed
+from .constants import DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME
 
 __all__ = ["main"]
 
@@ -27,15 +27,14 @@ EXIT_INTERRUPTED = 130
 
 def _add_build(sub) -> None:
     p = sub.add_parser("build", help="build ToraPlant.fmu, SsgfptController.fmu and ToraClosedLoop.ssp")
-    p.add_argument("--out", type=Path, default=Path("build"), help="output folder (default: build/)")
+    p.add_argument("--out", type=Path, default=DEFAULT_BUILD_DIR, help="output folder (default: build/)")
     p.set_defaults(handler=_build)
 
 
 def _build(args) -> int:
-    from .tora import build_default_system
+    from .system import build_products
 
-    ssp = build_default_system(args.out)
-    for path in sorted(args.out.glob("*.fmu")) + [ssp]:
+    for path in build_products(args.out):
         print(path)
     return 0
 
@@ -79,60 +78,28 @@ def _add_run(sub) -> None:
 
 
 def _run(args) -> int:
-    import time as clock
+    from .run import run_and_summarize
 
-    from .api import parse_assignment, simulate
-    from .metrics import TrackingObserver
-
-    parameters = dict(parse_assignment(text) for text in args.assignments)
     replace = {name: path for name, path in (("plant", args.plant), ("controller", args.controller)) if path}
-    tracking = TrackingObserver()
-    began = clock.perf_counter()
-    with StopOnSignal() as guard:
-        simulate(
-            args.system,
-            replace=replace,
-            connect=args.connect,
-            unconnected=args.unconnected,
-            stop_time=args.stop_time,
-            step_size=args.step_size,
-            parameters=parameters,
-            algorithm=args.algorithm,
-            parameter_set=args.parameter_set,
-            output=args.output,
-            output_interval=args.output_interval,
-            record=False,
-            progress=not args.no_progress,
-            observers=[guard, tracking],
-        )
-    wall = clock.perf_counter() - began
-    print(_summary(args.system or "build/ToraClosedLoop.ssp", args.algorithm, tracking, wall, args.output))
+    print(run_and_summarize(
+        args.system, output=args.output, parameters=_assignments(args), replace=replace, connect=args.connect,
+        unconnected=args.unconnected, stop_time=args.stop_time, step_size=args.step_size, algorithm=args.algorithm,
+        parameter_set=args.parameter_set, output_interval=args.output_interval, progress=not args.no_progress,
+    ))
     return 0
 
 
-def _summary(system, algorithm: str, tracking, wall: float, output: Path) -> str:
-    """One screen: what ran, how well each axis tracked, how fast (nothing of the run
-    is kept in memory: the tracking errors were summed while it went)."""
-    simulated = tracking.last_time - tracking.first_time
-    lines = [
-        f"system      {system}",
-        f"algorithm   {algorithm}, {tracking.steps} steps to t = {tracking.last_time:g} s",
-    ]
-    errors = tracking.rms()
-    if errors is not None:
-        units = {1: "rad", 2: "rad", 3: "m"}
-        lines.append("RMS tracking error over the run (qN_i - q_i):")
-        lines.extend(f"  q{axis}  {value:.6g} {units[axis]}" for axis, value in errors.items())
-    factor = simulated / wall if wall > 0 else float("inf")
-    lines.append(f"wall time   {wall:.3f} s with loading the FMUs (real-time factor {factor:.1f}x)")
-    lines.append(f"results     {output}")
-    return "\n".join(lines)
+def _assignments(args) -> dict[str, str]:
+    from ..session import parse_assignment
+
+    return dict(parse_assignment(text) for text in args.assignments)
 
 
 def _add_reproduce(sub) -> None:
     p = sub.add_parser("reproduce", help="the paper's experiment: non-adaptive vs adaptive, figures and metrics")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results/)")
-    p.add_argument("--stop-time", type=float, default=30.0, help="stop time in s (default: 30)")
+    p.add_argument("--stop-time", type=float, default=DEFAULT_STOP_TIME,
+                   help=f"stop time in s (default: {DEFAULT_STOP_TIME:g})")
     p.add_argument("--system", type=Path, help="SSP file (default: build/ToraClosedLoop.ssp, built if missing)")
     p.add_argument("--set", dest="assignments", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
                    help="change the scenario for both runs (repeatable)")
@@ -141,17 +108,10 @@ def _add_reproduce(sub) -> None:
 
 
 def _reproduce(args) -> int:
-    from .api import parse_assignment
-    from .reproduce import reproduce
+    from .reproduce import reproduce_and_report
 
-    parameters = dict(parse_assignment(text) for text in args.assignments)
-    with StopOnSignal() as guard:
-        metrics = reproduce(
-            args.out, args.stop_time, args.system, parameters, progress=not args.no_progress, observers=[guard]
-        )
-    print((args.out / "summary.md").read_text().strip())
-    print(f"\nwritten to {args.out}/: non_adaptive.csv, adaptive.csv, metrics.json, summary.md, "
-          f"{len(metrics['figures'])} figures (fig03..fig12)")
+    print(reproduce_and_report(args.out, args.stop_time, args.system, _assignments(args),
+                               progress=not args.no_progress))
     return 0
 
 
@@ -168,17 +128,10 @@ def _add_check(sub) -> None:
 
 
 def _check(args) -> int:
-    from .check import check_all, default_references, instance_for
+    from .references import check_against_references
 
-    if args.reference:
-        references = [(path, instance_for(path, args.instance)) for path in args.reference]
-    else:
-        references = default_references(args.result)
-    reports = check_all(args.result, references, args.atol, args.rtol)
-    for report in reports:
-        print(report.describe())
-    passed = all(report.passed for report in reports)
-    print("check passed" if passed else "check FAILED")
+    text, passed = check_against_references(args.result, args.reference, args.instance, args.atol, args.rtol)
+    print(text)
     return 0 if passed else EXIT_FAILED
 
 
@@ -190,20 +143,16 @@ def _add_references(sub) -> None:
 
 
 def _references(args) -> int:
-    from fmus.build import FMU_FOLDER
+    from .references import regenerate_references
 
-    from .references import write_references
-    from .tora import DEFAULT_BUILD_DIR, build_default_system
-
-    system = args.system or build_default_system(DEFAULT_BUILD_DIR)
-    for path in write_references(system, args.fmus_dir or FMU_FOLDER):
+    for path in regenerate_references(args.system, args.fmus_dir):
         print(path)
     print("rebuild the FMUs ('tora-cosim build') to ship the new references inside them")
     return 0
 
 
 def _add_sweep(sub) -> None:
-    from .sweep import add_subcommand
+    from .sweep.command import add_subcommand
 
     add_subcommand(sub)
 

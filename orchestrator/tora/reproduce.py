@@ -14,21 +14,18 @@ from typing import Mapping, Sequence
 
 import pandas as pd
 
+from ..observers import StopOnSignal
+from ..protocol import steps_between
 from .api import default_system, simulate
-from .master import steps_between
-from .tora import DEFAULT_STEP_SIZE
+from .constants import AXES, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODE_PARAMETER, MODES, UNITS
 from .figures import write_figures
-from .metrics import AXES, axis_metrics, cycle_table
+from .metrics import axis_metrics, cycle_table
 
-__all__ = ["MODES", "reproduce", "scenario_metrics", "summary_markdown"]
-
-#: mode name -> value of controller.adaptive
-MODES = {"non_adaptive": False, "adaptive": True}
-
+__all__ = ["reproduce", "reproduce_and_report", "scenario_metrics", "summary_markdown"]
 
 def reproduce(
     out_dir: Path = Path("results"),
-    stop_time: float = 30.0,
+    stop_time: float = DEFAULT_STOP_TIME,
     system: Path | None = None,
     parameters: Mapping[str, object] | None = None,
     progress: bool = True,
@@ -49,7 +46,7 @@ def reproduce(
         mode: dict(
             system=system,
             stop_time=stop_time,
-            parameters={**(parameters or {}), "controller.adaptive": adaptive},
+            parameters={**(parameters or {}), MODE_PARAMETER: adaptive},
             output=out_dir / f"{mode}.csv",
         )
         for mode, adaptive in MODES.items()
@@ -114,7 +111,7 @@ def _run_in_workers(runs: dict, workers: int, progress: bool, observers: Sequenc
     import signal
     from concurrent.futures import wait
 
-    from .observers import MultiProgress
+    from ..observers import MultiProgress
 
     counters = _context().Array("q", len(runs))
     total = max(steps_between(0.0, run["stop_time"], DEFAULT_STEP_SIZE) for run in runs.values())
@@ -139,7 +136,7 @@ def _run_in_workers(runs: dict, workers: int, progress: bool, observers: Sequenc
 
 def _run_one(run: dict, slot: int) -> float:
     """In a worker: one run, streamed to its CSV; returns its wall time."""
-    from .observers import StepCounter, StopOnSignal
+    from ..observers import StepCounter, StopOnSignal
 
     began = clock.perf_counter()
     with StopOnSignal() as guard:
@@ -188,7 +185,7 @@ def scenario_metrics(frames: Mapping[str, pd.DataFrame], wall_times: Mapping[str
 
 def summary_markdown(metrics: dict) -> str:
     """A Markdown table of the metrics, one row per mode and axis."""
-    units = {"q1": "rad", "q2": "rad", "q3": "m"}
+    units = {f"q{axis}": unit for axis, unit in UNITS.items()}
     lines = [
         "# SSGFPT reproduction: non-adaptive vs adaptive",
         "",
@@ -222,3 +219,15 @@ def summary_markdown(metrics: dict) -> str:
     lines.append("")
     lines.append("Ratios: non-adaptive divided by adaptive (larger means SSGFPT helps more).")
     return "\n".join(lines) + "\n"
+
+
+def reproduce_and_report(
+    out_dir: Path, stop_time: float, system: Path | None, parameters: Mapping[str, object], progress: bool = True
+) -> str:
+    """``tora-cosim reproduce``: run it (Ctrl-C and SIGTERM stop it cleanly) and return
+    the summary to print."""
+    with StopOnSignal() as guard:
+        metrics = reproduce(out_dir, stop_time, system, parameters, progress=progress, observers=[guard])
+    summary = (Path(out_dir) / "summary.md").read_text().strip()
+    return (f"{summary}\n\nwritten to {out_dir}/: {', '.join(f'{mode}.csv' for mode in MODES)}, metrics.json, "
+            f"summary.md, {len(metrics['figures'])} figures (fig03..fig12)")

@@ -1,6 +1,6 @@
 """Tracking metrics of a TORA closed-loop result, computed from its columns.
 
-Result rows follow design.md section 3: the row at t_{k+1} holds the plant's outputs
+Result rows follow docs/design.md ("Which cycle a row belongs to"): the row at t_{k+1} holds the plant's outputs
 at t_{k+1} and the controller's outputs of cycle k (computed at t_k).  So the cycle
 table pairs row k's plant columns (the measurement the controller used) with row
 k+1's controller columns (what it made of it), and the plant's acceleration in row
@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CycleTable", "TrackingObserver", "axis_metrics", "cycle_table", "rms", "slot_ends", "tracking_rms"]
+from .constants import AXES
 
-AXES = (1, 2, 3)
+__all__ = ["CycleTable", "TrackingObserver", "axis_metrics", "cycle_table", "rms", "slot_ends", "tracking_rms"]
 
 
 @dataclass

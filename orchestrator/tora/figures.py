@@ -11,12 +11,11 @@ from typing import Callable
 
 import numpy as np
 
+from .constants import ACCELERATION_UNITS, UNITS
 from .metrics import CycleTable
 
 __all__ = ["FIGURES", "write_figures"]
 
-UNITS = {1: "rad", 2: "rad", 3: "m"}
-ACC_UNITS = {1: "rad/s²", 2: "rad/s²", 3: "m/s²"}
 COLOURS = {1: ("black", "tab:red"), 2: ("tab:blue", "tab:purple"), 3: ("tab:green", "tab:olive")}
 
 
@@ -64,7 +63,7 @@ def _accelerations(axis: int):
         nominal, actual = COLOURS[axis]
         ax.plot(table.time, table.realized[axis], color=actual, lw=0.8, label=f"realized $\\ddot q_{axis}$")
         ax.plot(table.time, desired, color=nominal, lw=1.0, label=f"desired $\\ddot q_{axis}^{{Des}}$ (own slots)")
-        ax.set_ylabel(f"$\\ddot q_{axis}$ [{ACC_UNITS[axis]}]")
+        ax.set_ylabel(f"$\\ddot q_{axis}$ [{ACCELERATION_UNITS[axis]}]")
         _clip_spikes(ax, table.realized[axis], desired)
 
     return f"Desired and realized acceleration of q{axis}", draw

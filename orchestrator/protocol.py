@@ -1,0 +1,128 @@
+"""What the master and its slaves and observers agree on: the protocols, the
+connection type, the errors and the step arithmetic.
+
+Nothing here knows FMI, files or TORA; :mod:`orchestrator.master` drives objects of
+these shapes and :mod:`orchestrator.fmu_slave` is one implementation of :class:`Slave`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+import numpy as np
+
+__all__ = [
+    "ALGORITHMS",
+    "Connection",
+    "MasterError",
+    "Observer",
+    "Slave",
+    "StepFailed",
+    "steps_between",
+]
+
+#: The coupling algorithms of :class:`orchestrator.master.Execution`.
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+class MasterError(Exception):
+    """A problem with the system as given (names, types, times); one line, no traceback."""
+
+
+class StepFailed(Exception):
+    """A slave failed during the run; carries the instance, the time and the status."""
+
+    def __init__(self, instance: str, time: float, status: str, detail: str = "") -> None:
+        self.instance, self.time, self.status, self.detail = instance, time, status, detail
+        message = f"{instance} returned {status} at t = {time:.9g}"
+        super().__init__(f"{message}: {detail}" if detail else message)
+
+
+class Slave(Protocol):
+    """What the master needs of a co-simulation slave.
+
+    ``bind`` is called once with the slice of the master's value array that holds
+    the slave's outputs (all of them, in ``output_names`` order), the names of the
+    inputs it receives, optionally ``inputs``, a view of the value array to send them
+    from, and ``needed``, the positions of its outputs that feed a connection.
+    After that ``read_outputs`` fills the outputs' slice and ``write_inputs`` sends
+    ``inputs`` (a float64 array in ``input_names`` order; the slave makes its own
+    when none is given).  A slave may offer ``read_connected`` (only the ``needed``
+    outputs), which the master uses when no observer looks at the values.
+    """
+
+    name: str
+    output_names: Sequence[str]
+    inputs: np.ndarray
+
+    def variable_type(self, name: str) -> str: ...
+    def causality(self, name: str) -> str: ...
+    def bind(
+        self, outputs: np.ndarray, input_names: Sequence[str], inputs: np.ndarray | None = None, needed=()
+    ) -> None: ...
+    def setup(self, start_time: float, stop_time: float) -> None: ...
+    def set_start_values(self, values: dict[str, object]) -> None: ...
+    def enter_initialization(self) -> None: ...
+    def exit_initialization(self) -> None: ...
+    def read_outputs(self) -> None: ...
+    def write_inputs(self) -> None: ...
+    def do_step(self, time: float, step_size: float) -> None: ...
+    def terminate(self) -> None: ...
+
+    # Needed only for Execution.checkpoint/restore/release:
+    #   get_state() -> handle, set_state(handle), free_state(handle)
+    #
+    # Optional, for the C stepping kernel (orchestrator.stepper):
+    #   stepping_calls(lean) -> (component, fmi2DoStep, sets, gets) or None
+    #       the raw FMI 2.0 calls that make up write_inputs, do_step and read_outputs
+    #       (read_connected if lean); None means "step me through my Python methods";
+    #   fail(call_name, status, time=nan) -> raises the StepFailed for a failed call.
+
+
+class Observer(Protocol):
+    """Receives the system's values after initialization and after every step.
+
+    ``values`` is valid during the call only (copy what you keep).  Steps arrive in
+    order, but with the C kernel a chunk's steps arrive after the slaves made them
+    all: an observer reads values, it does not act on the slaves.  One that raises
+    (e.g. StopOnSignal's KeyboardInterrupt) stops the run at that step; the slaves
+    may then be ahead, and only ``restore`` of a checkpoint lets the run go on.
+    An observer with ``wants_values = False`` lets the master skip the outputs no
+    connection needs.
+    """
+
+    def started(
+        self, columns: Sequence[str], types: Sequence[str], time: float, values: np.ndarray, total_steps: int
+    ) -> None: ...
+    def stepped(self, step: int, time: float, values: np.ndarray) -> None: ...
+    def finished(self, error: BaseException | None) -> None: ...
+
+
+@dataclass(frozen=True)
+class Connection:
+    """source_instance.source_variable -> target_instance.target_variable."""
+
+    source_instance: str
+    source_variable: str
+    target_instance: str
+    target_variable: str
+
+    def __str__(self) -> str:
+        return f"{self.source_instance}.{self.source_variable} -> {self.target_instance}.{self.target_variable}"
+
+
+def steps_between(start_time: float, stop_time: float, step_size: float) -> int:
+    """The whole number of steps from start to stop; refuses a fractional one."""
+    if not (math.isfinite(step_size) and step_size > 0.0):
+        raise MasterError(f"step size must be a positive number (got {step_size!r})")
+    if not (math.isfinite(start_time) and math.isfinite(stop_time)) or stop_time < start_time:
+        raise MasterError(f"stop time {stop_time!r} must be a number >= start time {start_time!r}")
+    exact = (stop_time - start_time) / step_size
+    steps = round(exact)
+    if abs(steps - exact) > 1e-6:
+        raise MasterError(
+            f"stop time {stop_time!r} is not a whole number of {step_size!r} s steps from {start_time!r}"
+        )
+    return steps

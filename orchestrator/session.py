@@ -1,0 +1,302 @@
+"""Run a system of FMI 2.0 co-simulation FMUs from an SSP file: read it, apply
+parameter sets, overrides and replacements, load the FMUs into an Execution, run it
+with observers.  Generic: the application's own defaults (its system file, its step
+and stop time) come in from :mod:`orchestrator.tora.api`."""
+
+from __future__ import annotations
+
+import time as clock
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Iterator, Mapping, Sequence
+
+from .fmu_slave import FmuSlave, read_fmu_description
+from .master import Connection, Execution, MasterError
+from .observers import CsvWriter, ProgressBar, Recorder
+from .ssp import load_ssp
+
+__all__ = [
+    "Prepared",
+    "decimation_for",
+    "open_execution",
+    "parse_assignment",
+    "prepared_system",
+    "resolve_connections",
+    "run_components",
+    "simulate",
+    "split_instance_variable",
+]
+
+
+def split_instance_variable(name: str) -> tuple[str, str]:
+    """'plant.m' -> ('plant', 'm'); the variable part may itself contain dots."""
+    instance, dot, variable = name.partition(".")
+    if not dot or not instance or not variable:
+        raise MasterError(f"{name!r}: expected INSTANCE.VARIABLE")
+    return instance, variable
+
+
+def parse_assignment(text: str) -> tuple[str, str]:
+    """'plant.m=2.02' -> ('plant.m', '2.02')."""
+    name, equals, value = text.partition("=")
+    if not equals or not name.strip():
+        raise MasterError(f"--set {text!r}: expected INSTANCE.VARIABLE=VALUE")
+    return name.strip(), value.strip()
+
+
+@dataclass
+class Prepared:
+    """A system resolved for a run: components, connections and start values."""
+
+    components: list[tuple[str, Path]]
+    connections: list[Connection]
+    start_values: dict[str, dict[str, object]]
+    start_time: float
+    stop_time: float
+    step_size: float
+    label: str
+
+
+def simulate(
+    system: str | Path,
+    *,
+    stop_time: float | None = None,
+    step_size: float | None = None,
+    parameters: Mapping[str, object] | None = None,
+    algorithm: str = "gauss-seidel",
+    parameter_set: str | None = None,
+    replace: Mapping[str, str | Path] | None = None,
+    connect: Sequence[str] = (),
+    unconnected: Sequence[str] = (),
+    output: str | Path | None = None,
+    record: bool = True,
+    output_interval: float | None = None,
+    progress: bool = False,
+    progress_label: str = "",
+    observers: Iterable = (),
+    default_stop_time: float | None = None,
+    default_step_size: float | None = None,
+):
+    """Co-simulate an SSP system and return its results as a pandas DataFrame.
+
+    ``system`` is an .ssp path; ``parameters`` maps ``"instance.variable"`` to a value, applied as start
+    values before initialization, after the SSP's own bindings and the named
+    ``parameter_set``.  ``replace`` swaps an instance's FMU (``{"plant": path}``);
+    ``connect`` adds or re-routes connections (``"plant.beam_angle=controller.q1"``)
+    and ``unconnected`` drops an input's connection, see :func:`resolve_connections`.
+    Stop time and step size default to the SSP's DefaultExperiment, then to
+    ``default_stop_time`` and ``default_step_size``.  With ``output`` the rows also stream to
+    a CSV file.  ``output_interval`` (a whole number of steps) thins the rows kept in
+    memory and in the CSV; the communication step stays as it is.  The DataFrame's ``attrs`` hold ``wall_time`` (s), ``steps``,
+    ``algorithm`` and ``system``.  With ``record=False`` nothing is kept in memory and
+    None is returned (for long runs streamed to CSV).
+    """
+    with prepared_system(
+        system, stop_time, step_size, parameters, parameter_set, replace, connect, unconnected,
+        default_stop_time=default_stop_time, default_step_size=default_step_size,
+    ) as prepared:
+        decimation = decimation_for(output_interval, prepared.step_size)
+        return run_components(
+            prepared.components,
+            prepared.connections,
+            prepared.start_values,
+            start_time=prepared.start_time,
+            stop_time=prepared.stop_time,
+            step_size=prepared.step_size,
+            algorithm=algorithm,
+            output=output,
+            record=record,
+            decimation=decimation,
+            progress=progress,
+            progress_label=progress_label,
+            observers=observers,
+            label=prepared.label,
+        )
+
+
+def decimation_for(output_interval: float | None, step_size: float) -> int:
+    """Steps per result row for an output interval (None: every step)."""
+    if output_interval is None:
+        return 1
+    ratio = output_interval / step_size
+    decimation = round(ratio) if ratio == ratio and abs(ratio) < 1e15 else 0
+    if decimation < 1 or abs(decimation - ratio) > 1e-6:
+        raise MasterError(f"output interval {output_interval!r} is not a whole number of {step_size!r} s steps")
+    return decimation
+
+
+@contextmanager
+def prepared_system(
+    system: str | Path,
+    stop_time: float | None = None,
+    step_size: float | None = None,
+    parameters: Mapping[str, object] | None = None,
+    parameter_set: str | None = None,
+    replace: Mapping[str, str | Path] | None = None,
+    connect: Sequence[str] = (),
+    unconnected: Sequence[str] = (),
+    *,
+    default_stop_time: float | None = None,
+    default_step_size: float | None = None,
+) -> Iterator[Prepared]:
+    """Read the SSP, apply parameter set, overrides and replacements (files extracted
+    for the duration of the ``with`` block).  Stop time and step: as given, else the
+    SSP's DefaultExperiment, else the defaults given here, else an error."""
+    path = Path(system)
+    with load_ssp(path) as loaded:
+        spec = loaded.spec
+        start_values: dict[str, dict[str, object]] = {c.name: dict(c.start_values) for c in spec.components}
+        if parameter_set is not None:
+            if parameter_set not in spec.parameter_sets:
+                known = ", ".join(sorted(spec.parameter_sets)) or "none"
+                raise MasterError(f"{path}: no parameter set {parameter_set!r} (it has: {known})")
+            for instance, values in spec.parameter_sets[parameter_set].items():
+                start_values[instance].update(values)
+        components = [(c.name, Path(c.fmu)) for c in spec.components]
+        replaced = {}
+        for instance, fmu in (replace or {}).items():
+            if instance not in start_values:
+                raise MasterError(f"cannot replace {instance!r}: there is no such instance in {path.name}")
+            read_fmu_description(Path(fmu))  # a one-line error for a file that is no FMU
+            components = [(name, Path(fmu) if name == instance else f) for name, f in components]
+            start_values[instance] = {}  # the SSP's bindings were for the old FMU
+            replaced[instance] = Path(fmu)
+        for name, value in (parameters or {}).items():
+            instance, variable = split_instance_variable(name)
+            if instance not in start_values:
+                raise MasterError(f"--set {name}: there is no instance {instance!r} in {path.name}")
+            start_values[instance][variable] = value
+        connections = resolve_connections(spec.connections, replaced, connect, unconnected)
+        step = _first_given(step_size, spec.step_size, default_step_size, what=f"{path.name}: step size")
+        stop = _first_given(stop_time, spec.stop_time, default_stop_time, what=f"{path.name}: stop time")
+        yield Prepared(components, connections, start_values, spec.start_time, stop, step, str(path))
+
+
+def _first_given(*candidates: float | None, what: str) -> float:
+    for value in candidates:
+        if value is not None:
+            return value
+    raise MasterError(f"{what} is not given and the system file has none")
+
+
+def resolve_connections(
+    connections: Sequence[Connection],
+    replaced: Mapping[str, Path],
+    connect: Sequence[str] = (),
+    unconnected: Sequence[str] = (),
+) -> list[Connection]:
+    """The system's connections after ``--connect SRC=DST``, ``--unconnected DST`` and
+    FMU replacements.
+
+    A ``--connect`` re-routes its target input (an input has one source); an
+    ``--unconnected`` input loses its connection and keeps its start value.  After a
+    replacement, connections whose variables the new FMU has under the same names stay;
+    any other connection of a replaced instance is an error that says how to map it.
+    """
+    result = list(connections)
+    for text in connect:
+        source, equals, target = text.partition("=")
+        if not equals:
+            raise MasterError(f"--connect {text!r}: expected SRC_INSTANCE.OUTPUT=DST_INSTANCE.INPUT")
+        source_instance, source_variable = split_instance_variable(source.strip())
+        target_instance, target_variable = split_instance_variable(target.strip())
+        result = [c for c in result if (c.target_instance, c.target_variable) != (target_instance, target_variable)]
+        result.append(Connection(source_instance, source_variable, target_instance, target_variable))
+    for text in unconnected:
+        target = split_instance_variable(text.strip())
+        result = [c for c in result if (c.target_instance, c.target_variable) != target]
+    if not replaced:
+        return result
+    names = {instance: {v.name for v in read_fmu_description(fmu).modelVariables} for instance, fmu in replaced.items()}
+    routed = {text.partition("=")[0].strip() for text in connect}
+    kept, stale = [], []
+    for c in result:
+        ends = ((c.source_instance, c.source_variable), (c.target_instance, c.target_variable))
+        missing = [f"{i}.{v}" for i, v in ends if i in names and v not in names[i]]
+        if not missing:
+            kept.append(c)
+        elif f"{c.source_instance}.{c.source_variable}" in routed:
+            continue  # its source was routed elsewhere by --connect
+        else:
+            stale.append(f"{c} ({' and '.join(missing)} does not exist)")
+    if stale:
+        raise MasterError(
+            f"{len(stale)} connection(s) do not fit the replacement FMU: {stale[0]}"
+            + (f" and {len(stale) - 1} more" if len(stale) > 1 else "")
+            + "; map them with --connect SRC.OUTPUT=DST.INPUT or drop an input's connection with --unconnected DST.INPUT"
+        )
+    return kept
+
+
+@contextmanager
+def open_execution(
+    components: Sequence[tuple[str, Path]],
+    connections: Sequence[Connection],
+    start_values: Mapping[str, Mapping[str, object]],
+    *,
+    start_time: float,
+    stop_time: float,
+    step_size: float,
+    algorithm: str = "gauss-seidel",
+    observers: Iterable = (),
+) -> Iterator[Execution]:
+    """Load the FMUs into an Execution that is set up (start values applied) but not
+    yet initialized; the FMUs are freed when the ``with`` block ends, whatever happens.
+
+    For stepping by hand, e.g. with checkpoints::
+
+        with open_execution(...) as execution:
+            execution.initialize()
+            execution.run_until(10_000)
+            saved = execution.checkpoint()
+    """
+    slaves: list[FmuSlave] = []
+    try:
+        for name, fmu in components:
+            slaves.append(FmuSlave(Path(fmu), name))
+        execution = Execution(slaves, connections, step_size, start_time, algorithm, observers)
+        execution.setup(stop_time, {name: dict(values) for name, values in start_values.items()})
+        yield execution
+    finally:
+        for slave in slaves:
+            slave.free()
+
+
+def run_components(
+    components: Sequence[tuple[str, Path]],
+    connections: Sequence[Connection],
+    start_values: Mapping[str, Mapping[str, object]],
+    *,
+    output: str | Path | None = None,
+    record: bool = True,
+    decimation: int = 1,
+    progress: bool = False,
+    observers: Iterable = (),
+    label: str = "",
+    progress_label: str = "",
+    **setup,
+):
+    """Run FMU instances to the stop time; a DataFrame of the results (or None).
+
+    ``setup`` is what :func:`open_execution` takes besides the observers: start_time,
+    stop_time, step_size and algorithm."""
+    attached = list(observers)
+    recorder = Recorder(decimation) if record else None
+    if recorder is not None:
+        attached.append(recorder)
+    if output is not None:
+        attached.append(CsvWriter(Path(output), decimation=decimation))
+    if progress:
+        attached.append(ProgressBar(label=progress_label))
+    began = clock.perf_counter()
+    with open_execution(components, connections, start_values, observers=attached, **setup) as execution:
+        execution.initialize()
+        execution.run()
+        execution.terminate()
+    wall_time = clock.perf_counter() - began
+    if recorder is None:
+        return None
+    frame = recorder.to_dataframe()
+    frame.attrs.update(wall_time=wall_time, steps=execution.total_steps, algorithm=execution.algorithm, system=label)
+    return frame

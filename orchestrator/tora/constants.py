@@ -1,0 +1,44 @@
+"""The application's constants, each defined once: the default experiment, the
+default system's names, the modes and axes of the paper's experiment and their units."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = [
+    "ACCELERATION_UNITS",
+    "AXES",
+    "DEFAULT_BUILD_DIR",
+    "DEFAULT_STEP_SIZE",
+    "DEFAULT_STOP_TIME",
+    "INSTANCE_OF_MODEL",
+    "JACOBI_PARAMETER_SET",
+    "MODES",
+    "MODE_PARAMETER",
+    "REFERENCE_COLUMNS",
+    "SYSTEM_FILE",
+    "UNITS",
+]
+
+#: Where ``tora-cosim build`` and the default system live.
+DEFAULT_BUILD_DIR = Path("build")
+SYSTEM_FILE = "ToraClosedLoop.ssp"
+#: The paper's control cycle (1 ms) and six rotations of the (2, 2, 1) s slots.
+DEFAULT_STEP_SIZE = 0.001
+DEFAULT_STOP_TIME = 30.0
+#: Named parameter set for Jacobi masters (Q1 lags one step: response_delay = 1).
+JACOBI_PARAMETER_SET = "jacobi"
+
+#: FMU model name -> instance name in the default system (stepping order).
+INSTANCE_OF_MODEL = {"SsgfptController": "controller", "ToraPlant": "plant"}
+#: Reduced columns kept in the committed reference results, per model.
+REFERENCE_COLUMNS = {"ToraPlant": ["q1", "q2", "q3"], "SsgfptController": ["Q1"]}
+
+#: The experiment's modes: name -> value of MODE_PARAMETER.
+MODE_PARAMETER = "controller.adaptive"
+MODES = {"non_adaptive": False, "adaptive": True}
+
+#: The tracked coordinates and their units (q1 beam angle, q2 dial angle, q3 cart).
+AXES = (1, 2, 3)
+UNITS = {1: "rad", 2: "rad", 3: "m"}
+ACCELERATION_UNITS = {1: "rad/s²", 2: "rad/s²", 3: "m/s²"}

@@ -1,0 +1,72 @@
+"""The Dask cluster of a sweep: a client on a given scheduler, or a LocalCluster on
+loopback started and stopped here."""
+
+from __future__ import annotations
+
+import logging
+import os
+
+from .spec import SweepError
+from .worker import one_line
+
+__all__ = ["Cluster"]
+
+
+def _default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class Cluster:
+    """A Client on an existing scheduler, or on a LocalCluster started (and stopped) here."""
+
+    def __init__(self, client=None, scheduler: str | None = None, workers: int | None = None,
+                 timeout: float = 30.0) -> None:
+        self.client, self.cluster, self.owned = client, None, client is None
+        if client is not None:
+            return
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise SweepError("the sweep needs Dask: pip install 'tora-cosim[sweep]'") from None
+        if scheduler:
+            try:
+                self.client = Client(scheduler, timeout=f"{timeout}s")
+            except (OSError, TimeoutError) as error:
+                raise SweepError(f"--scheduler {scheduler}: cannot connect ({one_line(error)})") from None
+        else:
+            count = workers if workers is not None else _default_workers()
+            if count < 1:
+                raise SweepError("--workers must be at least 1")
+            self._quiet()
+            self.cluster = LocalCluster(
+                n_workers=count,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",  # no fixed port (without bokeh only /health etc.)
+                silence_logs=logging.ERROR,
+            )
+            self.client = Client(self.cluster, timeout=f"{timeout}s")
+
+    def _quiet(self) -> None:
+        """Keep the local scheduler's and nannies' INFO lines out of a CLI at WARNING
+        (they propagate to the root handler); restored on close."""
+        logger = logging.getLogger("distributed")
+        self._old_level = logger.level
+        if not logging.getLogger().isEnabledFor(logging.INFO):
+            logger.setLevel(logging.WARNING)
+
+    def close(self) -> None:
+        if not self.owned:
+            return
+        try:
+            if self.client is not None:
+                self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            if hasattr(self, "_old_level"):
+                logging.getLogger("distributed").setLevel(self._old_level)

@@ -1,0 +1,177 @@
+"""Run a sweep: plan, resume from the journal, execute on Dask, write the tables."""
+
+from __future__ import annotations
+
+import hashlib
+import tempfile
+import time as clock
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping
+
+from ..system import default_system
+from .cluster import Cluster
+from .heatmap import write_heatmap
+from .journal import Journal, compact_journal, read_journal, table, write_tables
+from .plan import Plan, Run, SystemInfo, plan_runs
+from .progress import SweepProgress
+from .spec import CSV_FILE, DEFAULT_METRIC, DEFAULT_OUT, JOURNAL, PARQUET_FILE, SweepError, SweepSpec, numeric_columns
+from .worker import one_line, run_point, system_file_name
+
+__all__ = ["SweepResult", "sweep"]
+
+
+@dataclass
+class SweepResult:
+    """A finished (or interrupted) sweep: its table and what happened."""
+
+    frame: object  # pandas DataFrame, one row per run in plan order
+    planned: int
+    executed: int  # runs sent to the workers by this call
+    reused: int  # finished rows taken from an earlier sweep into the same folder
+    failed: int
+    wall_time: float
+    workers: int
+    files: dict[str, Path] = field(default_factory=dict)
+    duplicates: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return self.failed == 0 and len(self.frame) == self.planned
+
+
+def sweep(
+    system: str | Path | None = None,
+    spec: SweepSpec | None = None,
+    *,
+    out: str | Path = DEFAULT_OUT,
+    metric: str = DEFAULT_METRIC,
+    client=None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = False,
+    connect_timeout: float = 30.0,
+    **options,
+) -> SweepResult:
+    """Plan, run (resuming from ``out``) and write a sweep; see :mod:`orchestrator.tora.sweep`.
+
+    The runs are a :class:`SweepSpec` or its fields as keyword options.  Give a Dask ``client`` to reuse a cluster, else ``scheduler`` (an
+    address) or ``workers`` (a LocalCluster of that many single-threaded processes,
+    default: one per core) is used and closed again.
+    """
+    if metric not in numeric_columns():
+        raise SweepError(f"--metric {metric!r}: choose one of {', '.join(numeric_columns())}")
+    path = Path(system) if system is not None else default_system()
+    info = SystemInfo.read(path)
+    plan = plan_runs(info, SweepSpec.of(spec, **options))
+    out_dir = Path(out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    known = read_journal(out_dir)
+    rows: dict[str, dict] = {}
+    for run in plan.runs:
+        earlier = known.get(run.key)
+        if earlier is not None and earlier.get("status") == "ok":
+            rows[run.key] = {**run.head, **{k: v for k, v in earlier.items() if k not in run.head}}
+    reused = len(rows)
+    pending = [run for run in plan.runs if run.key not in rows]
+    began = clock.perf_counter()
+    worker_count = 0
+    bar = SweepProgress(len(plan.runs), enabled=progress)
+    executed = 0
+    if pending:
+        cluster = Cluster(client, scheduler, workers, connect_timeout)
+        journal = Journal(out_dir)
+        try:
+            executed, worker_count = _execute(cluster.client, path, plan, pending, rows, journal, bar, reused,
+                                              connect_timeout)
+        finally:
+            journal.close()
+            bar.close()
+            cluster.close()
+            frame = _finish(plan, rows, known, out_dir)
+    else:
+        bar.start(reused)
+        bar.close()
+        frame = _finish(plan, rows, known, out_dir)
+    files = {"csv": out_dir / CSV_FILE, "parquet": out_dir / PARQUET_FILE, "journal": out_dir / JOURNAL}
+    heatmap = write_heatmap(plan, rows, metric, out_dir / f"heatmap_{metric}.png")
+    if heatmap is not None:
+        files["heatmap"] = heatmap
+    failed_total = int(sum(1 for row in rows.values() if row.get("status") != "ok"))
+    return SweepResult(frame, len(plan.runs), executed, reused, failed_total, clock.perf_counter() - began,
+                       worker_count, files, plan.duplicates)
+
+
+def _execute(client, path: Path, plan: Plan, pending: list[Run], rows: dict, journal: Journal,
+             bar: SweepProgress, reused: int, timeout: float) -> tuple[int, int]:
+    """Submit the pending runs, journal each row as it arrives; (runs done, workers)."""
+    from dask.distributed import as_completed
+
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except Exception as error:
+        raise SweepError(f"no Dask worker joined within {timeout:g} s ({one_line(error)})") from None
+    worker_count = len(client.nthreads())
+    plugin_name, file_name = _upload_system(client, path)
+    futures = {}
+    tag = uuid.uuid4().hex[:8]
+    for run in pending:
+        task = run.task(plan.stop_time, plan.step_size, plan.algorithm, plan.parameter_set)
+        task["system_file"] = file_name
+        future = client.submit(run_point, task, key=f"tora-sweep-{run.key}-{tag}", pure=False, retries=0)
+        futures[future] = run
+    executed = failed = 0
+    bar.start(reused)
+    try:
+        for future in as_completed(futures):
+            run = futures.pop(future)
+            try:
+                result = future.result()
+            except Exception as error:  # the worker died, the task could not be unpickled, ...
+                result = {"status": f"failed: {one_line(error)}", "wall_time": float("nan"),
+                          "sim_wall_time": float("nan"), "worker": ""}
+            row = {**run.head, **result}
+            rows[run.key] = row
+            journal.append(row)
+            executed += 1
+            failed += row["status"] != "ok"
+            bar.update(reused + executed, failed)
+            future.release()
+    finally:
+        for future in futures:
+            future.cancel()
+        try:
+            client.unregister_worker_plugin(plugin_name)
+        except Exception:  # the cluster is going away anyway
+            pass
+    return executed, worker_count
+
+
+def _upload_system(client, path: Path) -> tuple[str, str]:
+    """Send the system file's bytes to every worker, present and future (a Dask
+    UploadFile worker plugin writes it into each worker's local directory, also on
+    workers that join or restart later); returns the plugin's and the file's name."""
+    from distributed.diagnostics.plugin import UploadFile
+
+    data = path.read_bytes()
+    digest = hashlib.sha256(data).hexdigest()
+    name = system_file_name(digest)
+    with tempfile.TemporaryDirectory(prefix="tora-sweep-") as folder:
+        copy = Path(folder) / name
+        copy.write_bytes(data)
+        plugin = UploadFile(str(copy), load=False)
+    plugin_name = f"tora-sweep-system-{digest[:16]}"
+    client.register_plugin(plugin, name=plugin_name)
+    return plugin_name, name
+
+
+def _finish(plan: Plan, rows: Mapping[str, dict], known: Mapping[str, dict], out_dir: Path):
+    """Tables of this sweep (plan order) and the journal compacted to one row per key;
+    returns the table."""
+    frame = table([rows[run.key] for run in plan.runs if run.key in rows], plan.columns)
+    write_tables(frame, out_dir)
+    merged = dict(known)
+    merged.update(rows)
+    compact_journal(out_dir, merged)
+    return frame

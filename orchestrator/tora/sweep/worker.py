@@ -1,0 +1,88 @@
+"""One run of a sweep, on a Dask worker: simulate, measure, never raise."""
+
+from __future__ import annotations
+
+import os
+import time as clock
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from ...protocol import MasterError, StepFailed
+from ..api import simulate
+from ..constants import AXES
+from ..metrics import axis_metrics, cycle_table
+from .spec import MEAN_METRICS
+
+__all__ = ["one_line", "run_metrics", "run_point", "system_file_name"]
+
+
+def run_metrics(frame) -> dict[str, float]:
+    """The metrics of one run: axis_metrics of every axis (adaptive_steps=None) and the
+    mean over the axes of the first five (NaN if an axis has none)."""
+    table = cycle_table(frame)
+    row: dict[str, float] = {}
+    for axis in AXES:
+        for name, value in axis_metrics(table, axis, adaptive_steps=None).items():
+            row[f"q{axis}_{name}"] = value
+    for name in MEAN_METRICS:
+        row[f"mean_{name}"] = float(np.mean([row[f"q{axis}_{name}"] for axis in AXES]))
+    return row
+
+
+def system_file_name(digest: str) -> str:
+    """The name of the system file in a worker's local directory."""
+    return f"tora-sweep-{digest[:16]}.ssp"
+
+
+def _on_worker(name: str) -> Path:
+    from distributed import get_worker
+
+    path = Path(get_worker().local_directory) / name
+    if not path.exists():
+        raise MasterError(f"{name}: the system file did not reach this worker")
+    return path
+
+
+def one_line(error: BaseException) -> str:
+    """An error as one line: our own errors by their message, others with their type."""
+    text = " ".join(str(error).split())
+    if not isinstance(error, (MasterError, StepFailed)) or not text:
+        text = f"{type(error).__name__}: {text}" if text else type(error).__name__
+    return text if len(text) <= 400 else text[:397] + "..."
+
+
+def _worker_name() -> str:
+    try:
+        from distributed import get_worker
+
+        return get_worker().address
+    except Exception:
+        return f"pid {os.getpid()}"
+
+
+def run_point(task: Mapping[str, object], system: str | os.PathLike | None = None) -> dict:
+    """Run one point and return its result columns: metrics, wall times, the worker and
+    the status.  Never raises for a failing run.  On a worker the system file is the
+    one the sweep uploaded (``task["system_file"]`` in the worker's local directory);
+    ``system`` names a file directly instead."""
+    began = clock.perf_counter()
+    result: dict[str, object] = {"worker": _worker_name()}
+    try:
+        path = Path(system) if system is not None else _on_worker(str(task["system_file"]))
+        frame = simulate(
+            path,
+            stop_time=task["stop_time"],
+            step_size=task["step_size"],
+            parameters=task["parameters"],
+            algorithm=task["algorithm"],
+            parameter_set=task.get("parameter_set"),
+        )
+        result.update(run_metrics(frame))
+        result["sim_wall_time"] = float(frame.attrs["wall_time"])
+        result["status"] = "ok"
+    except Exception as error:  # every failure of a run is a row, not an abort
+        result["status"] = f"failed: {one_line(error)}"
+    result["wall_time"] = clock.perf_counter() - began
+    return result
