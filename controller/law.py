@@ -40,7 +40,7 @@ class CycleResult:
 
 
 class ControlLaw:
-    """Steps 1-5 of design.md section 2 for one cycle at a time.
+    """Steps 1-5 of docs/design.md section 2 for one cycle at a time.
 
     The observed response (the plant's acceleration of the active axis at t_k) is
     paired with the deformed input that caused it, ``response_delay`` cycles before

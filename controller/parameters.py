@@ -41,7 +41,7 @@ def ssgfpt_problems(Kc: float, Dc: float, Jc: float) -> list[str]:
 
 @dataclass
 class ControllerParameters:
-    """Defaults: the paper's Table 2 and the default scenario of design.md section 3."""
+    """Defaults: the paper's Table 2 and the default scenario of docs/design.md section 5."""
 
     Lambda: float = _param(4.0, "time constant of tracking, eq. (8)", "1/s", TUNABLE)
     Kc: float = _param(0.5, "SSGFPT parameter K_c")

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Independent reference implementation (oracle) of the TORA / SSGFPT closed loop.
 
-Written from design.md alone, without reading the project's code, to cross-check
+Written from the design (docs/design.md) alone, without reading the project's code, to cross-check
 the FMU co-simulation (tests/test_closed_loop.py).  Implements sections 1-4 of
-design.md as plain Python:
+the design as plain Python:
   * plant: exact TORA eq. (4), integrated over each communication interval with
     scipy's DOP853 (rtol 1e-12, atol 1e-14), inputs held constant (ZOH);
   * controller: rotary time-sharing + SSGFPT adaptive law, eqs. (2), (3), (5)-(8);
@@ -25,7 +25,7 @@ from scipy.optimize import brentq
 EPS_T = 1e-9  # time tolerance [s] for slot boundaries / tau_na window
 
 # --------------------------------------------------------------------------
-# Parameters (design.md section 3, defaults = Table 1/2 + default scenario)
+# Parameters (docs/design.md sections 4-5, defaults = Table 1/2 + default scenario)
 # --------------------------------------------------------------------------
 PLANT_DEFAULTS = {
     "M": 5.0, "L": 1.0, "m": 2.0, "Theta": 6.0, "g": 9.81,

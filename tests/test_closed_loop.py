@@ -1,5 +1,5 @@
 """The closed loop through the built FMUs and the master, against the independent
-oracle (tests/oracle.py: scipy DOP853 plant, controller written from design.md)."""
+oracle (tests/oracle.py: scipy DOP853 plant, controller written from docs/design.md)."""
 
 import numpy as np
 import pytest
@@ -79,7 +79,7 @@ def test_adaptive_control_tracks_its_own_slots_better_than_the_model_alone(syste
 
 
 def test_jacobi_with_naive_pairing_chatters(system_file):
-    """design.md section 2: pairing the response with r_{k-1} under Jacobi excites the q2 loop."""
+    """docs/design.md section 3 ("Why the pairing matters"): pairing the response with r_{k-1} under Jacobi excites the q2 loop."""
     variation = {}
     for delay in (0, 1):
         frame = simulate(system_file, stop_time=STOP, algorithm="jacobi", parameters={"controller.response_delay": delay})

@@ -19,7 +19,7 @@ def test_fixed_point_matches_table_2(paper):
 
 def test_F_is_contractive_around_the_fixed_point(paper):
     slope = paper.F_prime(paper.x_star)
-    assert slope == pytest.approx(0.291, abs=1e-3)  # design.md section 2
+    assert slope == pytest.approx(0.291, abs=1e-3)  # docs/design.md section 2
     for dx in (-0.5, -0.1, 0.1, 0.5):
         x = paper.x_star + dx
         assert abs(paper.F(x) - paper.x_star) < abs(x - paper.x_star)

@@ -14,7 +14,7 @@ What the comparisons show (docs/other-tools.md):
 * our FMUs snap communication points to t0 + k*h (fmus/support.py,
   CommunicationGrid), so those last bits change nothing: every column agrees with our
   plain run (t_k = k*h) to 1e-8 at every step, even near t = 22.25 s where the q2 loop
-  oscillates at the edge of convergence (design.md section 2) and would otherwise lift
+  oscillates at the edge of convergence (docs/design.md section 2) and would otherwise lift
   the last-bit differences to about 1e-6.
 """
 

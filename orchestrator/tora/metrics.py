@@ -80,7 +80,7 @@ def slot_ends(own: np.ndarray) -> np.ndarray:
 
 
 def axis_metrics(table: CycleTable, axis: int, adaptive_steps: np.ndarray | None = None) -> dict[str, float]:
-    """The per-axis figures of merit of the reproduction (issue 3).
+    """The per-axis figures of merit of the reproduction.
 
     * ``rms_own_slots``: RMS of e_i over the cycles where axis i is controlled;
     * ``rms_whole_run``: RMS of e_i over all cycles;
