@@ -53,7 +53,7 @@ def main() -> None:
     stop = repr(3600.0 * args.hours)
     with tempfile.TemporaryDirectory(prefix="tora-memory-") as tmp:
         tmp = Path(tmp)
-        subprocess.run([sys.executable, "-m", "orchestrator.cli", "build", "--out", str(tmp / "build")],
+        subprocess.run([sys.executable, "-m", "orchestrator.tora.cli", "build", "--out", str(tmp / "build")],
                        check=True, capture_output=True)
         ssp = str(tmp / "build" / "ToraClosedLoop.ssp")
         rows = []
@@ -61,7 +61,7 @@ def main() -> None:
         # as the only child of a fresh measuring process.
         for name, command in (
             ("recorder, output_interval 1 s", [sys.executable, "-c", RECORDER, ssp, stop]),
-            ("tora-cosim run, CSV every step", [sys.executable, "-m", "orchestrator.cli", "run", "--system", ssp,
+            ("tora-cosim run, CSV every step", [sys.executable, "-m", "orchestrator.tora.cli", "run", "--system", ssp,
                                                  "--stop-time", stop, "--output", str(tmp / "long.csv"),
                                                  "--no-progress"]),
         ):

@@ -21,14 +21,12 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 
 def measure(system: Path, workers: int, runs: int, stop_time: float, out: Path) -> tuple[float, float, float]:
     """(sweep time, cluster start time, sum of the runs' wall times) in s."""
     from dask.distributed import Client, LocalCluster
 
-    from orchestrator.sweep import sweep
+    from orchestrator.tora.sweep import sweep
 
     began = time.perf_counter()
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
@@ -64,7 +62,7 @@ def main(argv=None) -> int:
         if args.system is not None:
             system = args.system
         else:
-            from orchestrator.tora import build_default_system
+            from orchestrator.tora.system import build_default_system
 
             system = build_default_system(folder / "build")
         for repeat in range(args.repeat):
