@@ -1,79 +1,99 @@
-"""How a sweep scales: the same 8 runs of 30 s on 1 and on 2 local Dask workers.
+"""How a sweep scales, measured as whole commands: ``tora-cosim sweep`` of the same runs
+on 1 and on 2 local Dask workers, and on each system given.
 
-    python benchmarks/sweep_scaling.py [--runs 8] [--stop-time 30] [--repeat 1] [--system SSP]
+    python benchmarks/sweep_scaling.py [--runs 8] [--stop-time 30] [--repeat 3]
+                                       [--system SSP ...] [--out benchmarks/sweep.md]
 
-Each measurement starts a LocalCluster (single-threaded worker processes), then times
-one call of orchestrator.sweep.sweep with that client: planning, shipping the system
-file, all runs, writing the tables; the cluster's start is reported apart.  The points
-are a grid over controller.Ac1, so no run is reused.  With --repeat the best time per
-worker count is used (the order alternates 1, 2, 1, 2, ...).  Prints the ratio
-(1-worker time / 2-worker time); the goal is at least 1.7 on a 2-core machine.  The
-load average is printed first: other processes on the machine distort the ratio.
+Each measurement is one ``tora-cosim sweep --workers N --no-progress`` process, timed
+from its start to its exit: starting Python, planning, starting the local cluster and
+its worker processes, shipping the system file, all runs, writing the tables, stopping
+the cluster.  The points are a grid over controller.Ac1, so no run is reused (every
+command writes into a fresh folder).  With --repeat the order alternates 1, 2, 1, 2, ...
+and the median per worker count is used.  The report gives the ratio (1-worker time /
+2-worker time) per system and, with several systems, their ratio at 2 workers.  Other
+processes on the machine distort the ratios: the load average is recorded.
 """
 
 from __future__ import annotations
 
 import argparse
-import logging
+import datetime
 import os
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+HERE = Path(__file__).resolve().parent
 
-def measure(system: Path, workers: int, runs: int, stop_time: float, out: Path) -> tuple[float, float, float]:
-    """(sweep time, cluster start time, sum of the runs' wall times) in s."""
-    from dask.distributed import Client, LocalCluster
 
-    from orchestrator.tora.sweep import sweep
-
+def measure(system: Path, workers: int, runs: int, stop_time: float, out: Path) -> float:
+    """Wall time in s of one whole sweep command."""
+    command = [sys.executable, "-m", "orchestrator.tora.cli", "sweep", "--system", str(system),
+               "--grid", f"controller.Ac1=-2:-0.25:{runs}", "--stop-time", f"{stop_time:g}",
+               "--workers", str(workers), "--out", str(out), "--no-progress"]
     began = time.perf_counter()
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
-    client = Client(cluster)
-    started = time.perf_counter() - began
-    try:
-        began = time.perf_counter()
-        result = sweep(system, grid={"controller.Ac1": f"-2:-0.25:{runs}"}, stop_time=stop_time, out=out,
-                       client=client)
-        elapsed = time.perf_counter() - began
-    finally:
-        client.close()
-        cluster.close()
-    if result.failed or result.executed != runs:
-        raise SystemExit(f"unexpected sweep result: {result.executed} run, {result.failed} failed")
-    return elapsed, started, float(result.frame["wall_time"].sum())
+    completed = subprocess.run(command, capture_output=True, text=True)
+    elapsed = time.perf_counter() - began
+    if completed.returncode != 0:
+        raise SystemExit(f"sweep failed ({completed.returncode}): {completed.stderr.strip()[-500:]}")
+    return elapsed
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=8)
     parser.add_argument("--stop-time", type=float, default=30.0)
-    parser.add_argument("--repeat", type=int, default=1)
-    parser.add_argument("--system", type=Path, help="SSP file (default: a fresh build in a temporary folder)")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--system", type=Path, action="append", default=[],
+                        help="SSP file (repeatable; default: a fresh build of ToraClosedLoop.ssp)")
+    parser.add_argument("--out", type=Path, default=HERE / "sweep.md")
     args = parser.parse_args(argv)
-    logging.getLogger("distributed").setLevel(logging.WARNING)
-    load = os.getloadavg()
-    print(f"cores {os.cpu_count()}, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    best: dict[int, float] = {}
+    load_before = os.getloadavg()
+    started = datetime.datetime.now().astimezone()
+    times: dict[tuple[str, int], list[float]] = {}
     with tempfile.TemporaryDirectory(prefix="tora-sweep-bench-") as folder:
         folder = Path(folder)
-        if args.system is not None:
-            system = args.system
-        else:
-            from orchestrator.tora.system import build_default_system
-
-            system = build_default_system(folder / "build")
+        systems = list(args.system)
+        if not systems:
+            subprocess.run([sys.executable, "-m", "orchestrator.tora.cli", "build", "--out", str(folder / "build")],
+                           check=True, capture_output=True)
+            systems = [folder / "build" / "ToraClosedLoop.ssp"]
         for repeat in range(args.repeat):
-            for workers in (1, 2):
-                elapsed, started, run_sum = measure(system, workers, args.runs, args.stop_time,
-                                                    folder / f"out-{workers}-{repeat}")
-                best[workers] = min(best.get(workers, float("inf")), elapsed)
-                print(f"{workers} worker(s): {args.runs} runs of {args.stop_time:g} s in {elapsed:.2f} s "
-                      f"(cluster start {started:.2f} s, runs' own wall times add up to {run_sum:.2f} s)")
-    ratio = best[1] / best[2]
-    print(f"ratio 1 worker / 2 workers: {ratio:.2f}x (goal >= 1.7x)")
+            for system in systems:
+                for workers in (1, 2):
+                    out = folder / f"out-{system.stem}-{workers}-{repeat}"
+                    elapsed = measure(system, workers, args.runs, args.stop_time, out)
+                    times.setdefault((system.name, workers), []).append(elapsed)
+                    print(f"{system.name}, {workers} worker(s): {args.runs} runs of {args.stop_time:g} s "
+                          f"in {elapsed:.2f} s", flush=True)
+    load_after = os.getloadavg()
+    median = {key: statistics.median(values) for key, values in times.items()}
+    lines = [
+        "# Sweep scaling, whole commands",
+        "",
+        f"Generated by `python benchmarks/sweep_scaling.py {' '.join(argv if argv is not None else sys.argv[1:])}` "
+        f"(rewrites this file) on {started:%Y-%m-%d %H:%M %Z}: `tora-cosim sweep` of {args.runs} runs of "
+        f"{args.stop_time:g} s each, medians of {args.repeat}; load average before/after "
+        f"{load_before[0]:.2f} / {load_after[0]:.2f}, {os.cpu_count()} cores.",
+        "",
+        "| system | 1 worker, s | 2 workers, s | 1 / 2 workers | runs (1 worker) | runs (2 workers) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for system in dict.fromkeys(name for name, _ in times):
+        one, two = median[(system, 1)], median[(system, 2)]
+        lines.append(f"| {system} | {one:.2f} | {two:.2f} | {one / two:.2f}× | "
+                     f"{', '.join(f'{v:.2f}' for v in times[(system, 1)])} | "
+                     f"{', '.join(f'{v:.2f}' for v in times[(system, 2)])} |")
+    names = list(dict.fromkeys(name for name, _ in times))
+    if len(names) > 1:
+        first = median[(names[0], 2)]
+        for other in names[1:]:
+            lines.append(f"\n{names[0]} / {other} at 2 workers: {first / median[(other, 2)]:.2f}×")
+    args.out.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
     return 0
 
 

@@ -1,5 +1,13 @@
 """The Dask cluster of a sweep: a client on a given scheduler, or a LocalCluster on
-loopback started and stopped here."""
+loopback started and stopped here.
+
+The local workers are forked from this process rather than spawned (Dask's default):
+a spawned worker imports Python, Dask, numpy and tora-cosim afresh and its nanny takes
+about a second to stop again, which on a short sweep costs more than the runs gain
+from the second core.  A forked worker starts with all of that imported.  Nothing in
+the client holds an FMU open while the cluster starts (it reads model descriptions
+only), so the forked workers load their FMUs themselves, as spawned ones would.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +17,10 @@ import os
 from .spec import SweepError
 from .worker import one_line
 
-__all__ = ["Cluster"]
+__all__ = ["Cluster", "START_METHOD"]
+
+#: How local worker processes start (see the module docstring).
+START_METHOD = "fork"
 
 
 def _default_workers() -> int:
@@ -41,14 +52,17 @@ class Cluster:
             if count < 1:
                 raise SweepError("--workers must be at least 1")
             self._quiet()
-            self.cluster = LocalCluster(
-                n_workers=count,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address="127.0.0.1:0",  # no fixed port (without bokeh only /health etc.)
-                silence_logs=logging.ERROR,
-            )
+            import dask
+
+            with dask.config.set({"distributed.worker.multiprocessing-method": START_METHOD}):
+                self.cluster = LocalCluster(
+                    n_workers=count,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address="127.0.0.1:0",  # no fixed port (without bokeh only /health etc.)
+                    silence_logs=logging.ERROR,
+                )
             self.client = Client(self.cluster, timeout=f"{timeout}s")
 
     def _quiet(self) -> None:
