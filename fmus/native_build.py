@@ -1,20 +1,22 @@
-"""Build ToraPlantNative.fmu: the exact TORA plant in C, with no Python inside.
+"""Build the native FMUs (C, no Python inside), starting with ToraPlantNative.fmu.
 
-The FMU has the interface of the pythonfmu-built ToraPlant.fmu (same variables,
-causality, variability, types, start values and descriptions).  Nothing about that
-interface is written twice by hand:
+Each native FMU is one model file in C (its variable table, equations and step)
+over the shared FMI 2.0 layer in ``fmus/native/`` (``fmi2_common.c``/``.h``), and has
+the interface of its pythonfmu twin.  Nothing about that interface is written twice
+by hand:
 
-* ``modelDescription.xml`` is generated from the Python definitions in
-  ``fmus/ToraPlant/toraplant_physics.py`` (``PlantParameters`` and its field
+* ``modelDescription.xml`` is generated from the Python definitions (for the plant
+  ``fmus/ToraPlant/toraplant_physics.py``: ``PlantParameters`` and its field
   metadata, ``INPUT_SIGNALS``, ``OUTPUT_SIGNALS``), with ModelStructure Outputs and
   InitialUnknowns, so ``fmpy validate`` reports nothing;
-* the variable table of ``fmus/ToraPlantNative/toraplant_native.c`` (names in
+* the variable table of the model file (``MODEL_VARIABLES``: names in
   value-reference order, start values, kinds) is checked against the same
-  definitions before compiling; a mismatch stops the build.
+  definitions before compiling; a mismatch stops the build, and
+  :func:`render_variable_table` prints the table as it should read.
 
-The C file is compiled with the system C compiler against the FMI 2.0 headers that
-fmpy ships, into ``binaries/linux64/ToraPlantNative.so``; the FMU also carries its
-readme (``documentation/README.md``) and its source (``sources/``).  The archive is
+The sources are compiled with the system C compiler against the FMI 2.0 headers that
+fmpy ships, into ``binaries/linux64/<model>.so``; the FMU also carries its readme
+(``documentation/README.md``) and its sources (``sources/``).  The archive is
 written under a temporary name and renamed, so a reader never sees half an FMU.
 """
 
@@ -31,24 +33,30 @@ import sys
 import tempfile
 import uuid
 import zipfile
-from dataclasses import fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import ModuleType
+from typing import Callable
 from xml.etree import ElementTree
 
 __all__ = [
     "CompilerNotFound",
     "MODEL_IDENTIFIER",
     "NativeBuildError",
+    "NativeFmu",
+    "build_native",
     "build_native_plant",
     "check_variable_table",
     "model_variables",
+    "render_variable_table",
 ]
 
 FMU_FOLDER = Path(__file__).resolve().parent
+#: The FMI 2.0 layer every native FMU shares.
+COMMON_FOLDER = FMU_FOLDER / "native"
+COMMON_SOURCES = (COMMON_FOLDER / "fmi2_common.c", COMMON_FOLDER / "fmi2_common.h")
 NATIVE_FOLDER = FMU_FOLDER / "ToraPlantNative"
 SOURCE = NATIVE_FOLDER / "toraplant_native.c"
-README = NATIVE_FOLDER / "README.md"
 PHYSICS = FMU_FOLDER / "ToraPlant" / "toraplant_physics.py"
 
 MODEL_IDENTIFIER = "ToraPlantNative"
@@ -68,16 +76,37 @@ LOG_CATEGORIES = {
 #: code evaluates every expression exactly as the Python plant does.
 CFLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wextra")
 LIBS = ("-lm",)
-BINARY = f"binaries/linux64/{MODEL_IDENTIFIER}.so"
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # fixed entry dates: same inputs, same archive
 
 
 class NativeBuildError(RuntimeError):
-    """The native plant FMU cannot be built (the message says why, in one line or two)."""
+    """A native FMU cannot be built (the message says why, in one line or two)."""
 
 
 class CompilerNotFound(NativeBuildError):
-    """No C compiler: the native plant FMU needs one (cc, or the one passed as cc=...)."""
+    """No C compiler: the native FMUs need one (cc, or the one passed as cc=...)."""
+
+
+@dataclass(frozen=True)
+class NativeFmu:
+    """What one native FMU is made of: its model file over the shared FMI layer,
+    the Python definitions its interface comes from, and its modelDescription header."""
+
+    model_identifier: str
+    description: str
+    source: Path  # the model's C file, with its MODEL_VARIABLES table
+    definitions: str  # where the Python definitions live (for messages)
+    variables: Callable[[], list[dict]]
+    default_experiment: dict = field(default_factory=lambda: dict(DEFAULT_EXPERIMENT))
+
+    @property
+    def readme(self) -> Path:
+        return self.source.parent / "README.md"
+
+    @property
+    def sources(self) -> tuple[Path, ...]:
+        """The files compiled (and shipped under sources/): the model's, then the layer's."""
+        return (self.source, *COMMON_SOURCES)
 
 
 def load_physics() -> ModuleType:
@@ -129,43 +158,94 @@ def model_variables(physics: ModuleType | None = None) -> list[dict]:
     return variables
 
 
-_KIND = {("parameter", "fixed"): "FIXED", ("parameter", "tunable"): "TUNABLE", ("input", None): "INPUT", ("output", None): "OUTPUT"}
+_KIND = {
+    ("parameter", "fixed"): "FIXED",
+    ("parameter", "tunable"): "TUNABLE",
+    ("calculatedParameter", "fixed"): "CALCULATED",
+    ("input", None): "INPUT",
+    ("output", None): "OUTPUT",
+    ("output", "discrete"): "OUTPUT",
+}
+_TYPE_SUFFIX = {"Real": "", "Integer": "_INTEGER", "Boolean": "_BOOLEAN"}
+_TABLE = re.compile(r"#define\s+MODEL_VARIABLES\(X\)((?:[^\n]*\\\n)*[^\n]*)")
 
 
-def check_variable_table(variables: list[dict], source: str) -> None:
-    """The C file's TORA_VARIABLES table must list exactly these variables, in this order,
-    with these start values and kinds; otherwise the binary would not match its XML."""
-    block = re.search(r"#define\s+TORA_VARIABLES\(X\)((?:[^\n]*\\\n)*[^\n]*)", source)
-    if block is None:
-        raise NativeBuildError(f"{SOURCE.name}: no TORA_VARIABLES table")
-    entries = re.findall(r"X\(\s*(\w+)\s*,\s*([^,()]+?)\s*,\s*(\w+)\s*\)", block.group(1))
-    expected = []
+def kind_token(variable: dict) -> str:
+    """The kind of a variable as the C tables spell it (see fmus/native/fmi2_common.h)."""
+    kind = _KIND.get((variable["causality"], variable["variability"]))
+    suffix = _TYPE_SUFFIX.get(variable.get("type", "Real"))
+    if kind is None or suffix is None:
+        raise NativeBuildError(
+            f"{variable['name']}: {variable['causality']}/{variable['variability']} {variable.get('type', 'Real')}"
+            " is not supported by the native FMI layer"
+        )
+    return kind + suffix
+
+
+def table_value(variable: dict) -> float | None:
+    """The value the C table starts the variable with: its start attribute, else the
+    value the Python slave starts it with (``value``), else none to check."""
+    value = variable.get("value", variable["start"])
+    return None if value is None else float(value)
+
+
+def render_variable_table(variables: list[dict]) -> str:
+    """The MODEL_VARIABLES table of these variables, as the C file must read."""
+    rows = []
     for v in variables:
-        kind = _KIND.get((v["causality"], v["variability"]))
-        if kind is None:
-            raise NativeBuildError(f"{v['name']}: {v['causality']}/{v['variability']} is not supported by {SOURCE.name}")
-        expected.append((v["name"], v["start"], kind))
-    found = [(name, float(start), kind) for name, start, kind in entries]
+        value = table_value(v)
+        text = "0" if value is None else (repr(value) if v.get("type", "Real") == "Real" else str(int(value)))
+        rows.append(f"X({v['name']}, {text}, {kind_token(v)})")
+    width = max(len(row) for row in rows) + 1
+    lines = ["#define MODEL_VARIABLES(X)".ljust(width + 4) + "\\"]
+    lines += [f"    {row.ljust(width)}\\" for row in rows[:-1]] + [f"    {rows[-1]}"]
+    return "\n".join(lines) + "\n"
+
+
+def check_variable_table(
+    variables: list[dict], source: str, source_name: str = SOURCE.name, definitions: str = "toraplant_physics"
+) -> None:
+    """The C file's MODEL_VARIABLES table must list exactly these variables, in this
+    order, with these start values and kinds; otherwise the binary would not match its XML."""
+    block = _TABLE.search(source)
+    if block is None:
+        raise NativeBuildError(f"{source_name}: no MODEL_VARIABLES table")
+    entries = re.findall(r"X\(\s*(\w+)\s*,\s*([^,()]+?)\s*,\s*(\w+)\s*\)", block.group(1))
+    expected = [(v["name"], table_value(v), kind_token(v)) for v in variables]
+    try:
+        found = [(name, float(start), kind) for name, start, kind in entries]
+    except ValueError as error:
+        raise NativeBuildError(f"{source_name}: MODEL_VARIABLES has a start value that is not a number ({error})") from None
     if len(found) != len(expected):
         raise NativeBuildError(
-            f"{SOURCE.name}: TORA_VARIABLES has {len(found)} variables, toraplant_physics defines {len(expected)}"
+            f"{source_name}: MODEL_VARIABLES has {len(found)} variables, {definitions} defines {len(expected)}"
         )
     for (name, start, kind), (want_name, want_start, want_kind) in zip(found, expected):
         if name != want_name or kind != want_kind or (want_start is not None and start != want_start):
             raise NativeBuildError(
-                f"{SOURCE.name}: TORA_VARIABLES has {name} = {start!r} ({kind}) where toraplant_physics has"
+                f"{source_name}: MODEL_VARIABLES has {name} = {start!r} ({kind}) where {definitions} has"
                 f" {want_name} = {want_start!r} ({want_kind}); update the C table"
             )
 
 
-def model_description(variables: list[dict], guid: str) -> bytes:
-    """modelDescription.xml of ToraPlantNative (FMI 2.0, co-simulation)."""
+def _start_text(variable: dict) -> str:
+    start, kind = variable["start"], variable.get("type", "Real")
+    if kind == "Boolean":
+        return "true" if start else "false"
+    if kind == "Integer":
+        return str(int(start))
+    return repr(float(start))
+
+
+def model_description(variables: list[dict], guid: str, fmu: NativeFmu | None = None) -> bytes:
+    """modelDescription.xml of a native FMU (FMI 2.0, co-simulation); default: the plant."""
+    fmu = fmu or PLANT
     root = ElementTree.Element(
         "fmiModelDescription",
         fmiVersion="2.0",
-        modelName=MODEL_IDENTIFIER,
+        modelName=fmu.model_identifier,
         guid=guid,
-        description=DESCRIPTION,
+        description=fmu.description,
         author=AUTHOR,
         generationTool="tora-cosim fmus/native_build.py",
         variableNamingConvention="structured",
@@ -173,7 +253,7 @@ def model_description(variables: list[dict], guid: str) -> bytes:
     cosimulation = ElementTree.SubElement(
         root,
         "CoSimulation",
-        modelIdentifier=MODEL_IDENTIFIER,
+        modelIdentifier=fmu.model_identifier,
         needsExecutionTool="false",
         canHandleVariableCommunicationStepSize="true",
         canInterpolateInputs="false",
@@ -185,18 +265,20 @@ def model_description(variables: list[dict], guid: str) -> bytes:
         providesDirectionalDerivative="false",
     )
     sources = ElementTree.SubElement(cosimulation, "SourceFiles")
-    ElementTree.SubElement(sources, "File", name=SOURCE.name)
+    for path in fmu.sources:
+        if path.suffix == ".c":
+            ElementTree.SubElement(sources, "File", name=path.name)
     categories = ElementTree.SubElement(root, "LogCategories")
     for name, text in LOG_CATEGORIES.items():
         ElementTree.SubElement(categories, "Category", name=name, description=text)
-    ElementTree.SubElement(root, "DefaultExperiment", {k: repr(v) for k, v in DEFAULT_EXPERIMENT.items()})
+    ElementTree.SubElement(root, "DefaultExperiment", {k: repr(v) for k, v in fmu.default_experiment.items()})
     model_variables_element = ElementTree.SubElement(root, "ModelVariables")
     for reference, v in enumerate(variables):
         attributes = dict(name=v["name"], valueReference=str(reference), description=v["description"], causality=v["causality"])
         if v["variability"] is not None:
             attributes["variability"] = v["variability"]
         element = ElementTree.SubElement(model_variables_element, "ScalarVariable", attributes)
-        ElementTree.SubElement(element, "Real", {} if v["start"] is None else {"start": repr(v["start"])})
+        ElementTree.SubElement(element, v.get("type", "Real"), {} if v["start"] is None else {"start": _start_text(v)})
     # FMI 2.0 section 2.2.8: every output in Outputs; in InitialUnknowns the outputs
     # whose initial is not "exact" (here all: calculated) and calculated parameters.
     # No dependencies attribute: each depends on all knowns.
@@ -225,35 +307,41 @@ def fmpy_include_dir() -> Path:
     return folder
 
 
-def find_compiler(cc: str | None) -> list[str]:
+def find_compiler(cc: str | None, needed_by: str = f"{MODEL_IDENTIFIER}.fmu") -> list[str]:
     """The compiler command: cc (may carry arguments, e.g. 'ccache gcc'), else $CC, else cc."""
     text = cc if cc is not None else os.environ.get("CC") or "cc"
     command = shlex.split(text)
     resolved = shutil.which(command[0]) if command else None
     if resolved is None:
         raise CompilerNotFound(
-            f"no C compiler: {text!r} not found; ToraPlantNative.fmu needs one (install gcc, or pass cc=/path/to/cc)"
+            f"no C compiler: {text!r} not found; {needed_by} needs one (install gcc, or pass cc=/path/to/cc)"
         )
     return [resolved, *command[1:]]
 
 
-def compile_plant(binary: Path, guid: str, cc: str | None = None) -> None:
-    command = [
-        *find_compiler(cc),
+def compile_command(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = None) -> list[str]:
+    """The compiler call that makes the FMU's shared library from its sources."""
+    return [
+        *find_compiler(cc, f"{fmu.model_identifier}.fmu"),
         *CFLAGS,
         f"-I{fmpy_include_dir()}",
-        f'-DTORA_GUID="{guid}"',
+        f"-I{COMMON_FOLDER}",
+        f'-DMODEL_GUID="{guid}"',
         "-o",
         str(binary),
-        str(SOURCE),
+        *(str(path) for path in fmu.sources if path.suffix == ".c"),
         *LIBS,
     ]
+
+
+def compile_fmu(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = None) -> None:
+    command = compile_command(fmu, binary, guid, cc)
     try:
         result = subprocess.run(command, capture_output=True, text=True)
     except OSError as error:
         raise CompilerNotFound(f"cannot run the C compiler {command[0]!r}: {error}") from None
     if result.returncode != 0:
-        raise NativeBuildError(f"compiling {SOURCE.name} failed:\n{result.stderr.strip()}")
+        raise NativeBuildError(f"compiling {fmu.source.name} failed:\n{result.stderr.strip()}")
 
 
 def _zip_entry(sink: zipfile.ZipFile, name: str, data: bytes, executable: bool = False) -> None:
@@ -263,38 +351,49 @@ def _zip_entry(sink: zipfile.ZipFile, name: str, data: bytes, executable: bool =
     sink.writestr(info, data)
 
 
-def build_native_plant(out_dir: Path, cc: str | None = None) -> Path:
-    """Build ToraPlantNative.fmu into out_dir and return its path.
+def build_native(fmu: NativeFmu, out_dir: Path, cc: str | None = None) -> Path:
+    """Build one native FMU into out_dir and return its path.
 
     ``cc`` is the C compiler (default: $CC, else ``cc``); without one this raises
     :class:`CompilerNotFound` (a RuntimeError) with a one-line message.
     """
     out_dir = Path(out_dir)
-    source = SOURCE.read_text(encoding="utf-8")
-    variables = model_variables()
-    check_variable_table(variables, source)
-    # The GUID names this interface and this source: a changed plant gets a new one.
-    digest = hashlib.sha256(model_description(variables, "").rstrip() + source.encode("utf-8")).hexdigest()
-    guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"urn:tora-cosim:{MODEL_IDENTIFIER}:{digest}"))
-    xml = model_description(variables, guid)
+    texts = {path: path.read_text(encoding="utf-8") for path in fmu.sources}
+    variables = fmu.variables()
+    check_variable_table(variables, texts[fmu.source], fmu.source.name, fmu.definitions)
+    # The GUID names this interface and these sources: a changed model gets a new one.
+    digest = hashlib.sha256(model_description(variables, "", fmu).rstrip())
+    for text in texts.values():
+        digest.update(text.encode("utf-8"))
+    guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"urn:tora-cosim:{fmu.model_identifier}:{digest.hexdigest()}"))
+    xml = model_description(variables, guid, fmu)
     out_dir.mkdir(parents=True, exist_ok=True)
-    target = out_dir / f"{MODEL_IDENTIFIER}.fmu"
+    target = out_dir / f"{fmu.model_identifier}.fmu"
     with tempfile.TemporaryDirectory(prefix="tora-native-") as tmp:
-        binary = Path(tmp) / f"{MODEL_IDENTIFIER}.so"
-        compile_plant(binary, guid, cc)
-        handle, partial_name = tempfile.mkstemp(dir=out_dir, prefix=f".{MODEL_IDENTIFIER}.", suffix=".fmu.part")
+        binary = Path(tmp) / f"{fmu.model_identifier}.so"
+        compile_fmu(fmu, binary, guid, cc)
+        handle, partial_name = tempfile.mkstemp(dir=out_dir, prefix=f".{fmu.model_identifier}.", suffix=".fmu.part")
         os.close(handle)
         partial = Path(partial_name)
         try:
             with zipfile.ZipFile(partial, "w") as sink:
                 _zip_entry(sink, "modelDescription.xml", xml)
-                _zip_entry(sink, BINARY, binary.read_bytes(), executable=True)
-                _zip_entry(sink, f"sources/{SOURCE.name}", source.encode("utf-8"))
-                if README.exists():
-                    _zip_entry(sink, "documentation/README.md", README.read_bytes())
+                _zip_entry(sink, f"binaries/linux64/{fmu.model_identifier}.so", binary.read_bytes(), executable=True)
+                for path, text in texts.items():
+                    _zip_entry(sink, f"sources/{path.name}", text.encode("utf-8"))
+                if fmu.readme.exists():
+                    _zip_entry(sink, "documentation/README.md", fmu.readme.read_bytes())
             partial.chmod(0o644)
             partial.replace(target)
         except BaseException:
             partial.unlink(missing_ok=True)
             raise
     return target
+
+
+PLANT = NativeFmu(MODEL_IDENTIFIER, DESCRIPTION, SOURCE, "toraplant_physics", lambda: model_variables())
+
+
+def build_native_plant(out_dir: Path, cc: str | None = None) -> Path:
+    """Build ToraPlantNative.fmu into out_dir and return its path (see build_native)."""
+    return build_native(PLANT, out_dir, cc)

@@ -162,7 +162,8 @@ def test_the_c_file_compiles_without_warnings(tmp_path):
     result = subprocess.run(
         [
             "cc", "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC", "-O2",
-            f"-I{native_build.fmpy_include_dir()}", "-o", str(tmp_path / "t.so"), str(native_build.SOURCE), "-lm",
+            f"-I{native_build.fmpy_include_dir()}", f"-I{native_build.COMMON_FOLDER}", "-o", str(tmp_path / "t.so"),
+            *(str(path) for path in native_build.PLANT.sources if path.suffix == ".c"), "-lm",
         ],
         capture_output=True,
         text=True,

@@ -1,17 +1,17 @@
 /*
  * ToraPlantNative: the exact TORA variant of eq. (4) as a native FMI 2.0
- * co-simulation slave (no Python inside).
+ * co-simulation slave (no Python inside), over the shared FMI layer in
+ * fmus/native/fmi2_common.c.
  *
  * A port of fmus/ToraPlant/toraplant_physics.py (ToraDynamics.accelerations and
- * .stage_accelerations, DormandPrince45.advance_by and ._trial), of CommunicationGrid
- * in fmus/support.py and of the behaviour of fmus/ToraPlant/toraplant_slave.py,
- * operation for operation, so that both plants agree to the last bit on the same
- * libm (as of commit ab40111, "FMUs snap communication points to t0 + k h").
- * fmus/native_build.py generates the modelDescription.xml from the Python
- * definitions, checks the variable table below against them and compiles this file:
+ * .stage_accelerations, DormandPrince45.advance_by and ._trial) and of the behaviour
+ * of fmus/ToraPlant/toraplant_slave.py, operation for operation, so that both plants
+ * agree to the last bit on the same libm.  fmus/native_build.py generates the
+ * modelDescription.xml from the Python definitions, checks the variable table below
+ * against them and compiles this file with the shared layer:
  *
- *     cc -std=c99 -shared -fPIC -O2 -ffp-contract=off -I<fmpy>/c-code \
- *        -DTORA_GUID='"..."' toraplant_native.c -o ToraPlantNative.so -lm
+ *     cc -std=c99 -shared -fPIC -O2 -ffp-contract=off -I<fmpy>/c-code -Ifmus/native \
+ *        -DMODEL_GUID='"..."' toraplant_native.c fmus/native/fmi2_common.c -o ToraPlantNative.so -lm
  *
  * Floating point: no FMA contraction and no reassociation (plain -O2, no
  * -ffast-math), so every expression is evaluated exactly as Python evaluates it.
@@ -24,20 +24,18 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fmi2Functions.h"
+#include "fmi2_common.h"
 
-#ifndef TORA_GUID
-#define TORA_GUID "" /* no GUID check */
+#ifndef MODEL_GUID
+#define MODEL_GUID "" /* no GUID check */
 #endif
-
-#define MODEL_IDENTIFIER "ToraPlantNative"
 
 /* ---------------------------------------------------------------------------------
  * The variables, in value-reference order, with their start values and kind.
  * native_build.py checks this table against toraplant_physics (PlantParameters,
  * INPUT_SIGNALS, OUTPUT_SIGNALS): names, order, start values, kinds.
  * ------------------------------------------------------------------------------ */
-#define TORA_VARIABLES(X)     \
+#define MODEL_VARIABLES(X)    \
     X(M, 5.0, FIXED)          \
     X(L, 1.0, FIXED)          \
     X(m, 2.0, FIXED)          \
@@ -64,109 +62,14 @@
     X(ddq2, 0.0, OUTPUT)      \
     X(ddq3, 0.0, OUTPUT)
 
-typedef enum { KIND_FIXED, KIND_TUNABLE, KIND_INPUT, KIND_OUTPUT } Kind;
-
-#define AS_ENUM(name, start, kind) VR_##name,
-enum { TORA_VARIABLES(AS_ENUM) N_VARIABLES };
-#undef AS_ENUM
-
-#define AS_NAME(name, start, kind) #name,
-static const char *const VARIABLE_NAMES[N_VARIABLES] = {TORA_VARIABLES(AS_NAME)};
-#undef AS_NAME
-
-#define AS_START(name, start, kind) start,
-static const double START_VALUES[N_VARIABLES] = {TORA_VARIABLES(AS_START)};
-#undef AS_START
-
-#define AS_KIND(name, start, kind) KIND_##kind,
-static const Kind KINDS[N_VARIABLES] = {TORA_VARIABLES(AS_KIND)};
-#undef AS_KIND
+enum { MODEL_VARIABLES(AS_ENUM) N_VARIABLES };
+static const char *const VARIABLE_NAMES[N_VARIABLES] = {MODEL_VARIABLES(AS_NAME)};
+static const double START_VALUES[N_VARIABLES] = {MODEL_VARIABLES(AS_START)};
+static const unsigned char KINDS[N_VARIABLES] = {MODEL_VARIABLES(AS_KIND)};
+static const unsigned char TYPES[N_VARIABLES] = {MODEL_VARIABLES(AS_TYPE)};
 
 #define N_PARAMETERS VR_Q1 /* parameters come first, then the inputs, then the outputs */
 #define N_STATES 6
-
-static const char *const LOG_CATEGORIES[] = {
-    "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logAll",
-};
-#define N_LOG_CATEGORIES (sizeof LOG_CATEGORIES / sizeof LOG_CATEGORIES[0])
-
-/* ---------------------------------------------------------------------------------
- * Python's repr() of a float (shortest round-trip digits, Python's switch to
- * exponent notation), so that messages read exactly like the Python plant's.
- * ------------------------------------------------------------------------------ */
-typedef struct {
-    char text[40];
-} Repr;
-
-static Repr py_repr(double x) {
-    Repr r;
-    char e[40], digits[20];
-    int precision, n = 0, exponent, negative, i, pos = 0;
-    const char *p;
-    if (isnan(x)) {
-        strcpy(r.text, "nan");
-        return r;
-    }
-    if (isinf(x)) {
-        strcpy(r.text, x > 0 ? "inf" : "-inf");
-        return r;
-    }
-    if (x == 0.0) {
-        strcpy(r.text, signbit(x) ? "-0.0" : "0.0");
-        return r;
-    }
-    for (precision = 1; precision < 17; precision++) {
-        snprintf(e, sizeof e, "%.*e", precision - 1, x);
-        if (strtod(e, NULL) == x) break;
-    }
-    snprintf(e, sizeof e, "%.*e", precision - 1, x);
-    /* e = [-]d[<point>ddd]e(+|-)XX; the decimal point depends on the locale */
-    negative = e[0] == '-';
-    for (p = e + negative; *p && *p != 'e' && *p != 'E'; p++)
-        if (*p >= '0' && *p <= '9' && n < (int)sizeof digits - 1) digits[n++] = *p;
-    digits[n] = '\0';
-    exponent = *p ? (int)strtol(p + 1, NULL, 10) : 0;
-    while (n > 1 && digits[n - 1] == '0') digits[--n] = '\0';
-    if (negative) r.text[pos++] = '-';
-    if (exponent >= -4 && exponent < 16) {
-        if (exponent < 0) {
-            r.text[pos++] = '0';
-            r.text[pos++] = '.';
-            for (i = 0; i < -exponent - 1; i++) r.text[pos++] = '0';
-            for (i = 0; i < n; i++) r.text[pos++] = digits[i];
-        } else {
-            for (i = 0; i <= exponent; i++) r.text[pos++] = i < n ? digits[i] : '0';
-            r.text[pos++] = '.';
-            if (n > exponent + 1)
-                for (i = exponent + 1; i < n; i++) r.text[pos++] = digits[i];
-            else
-                r.text[pos++] = '0';
-        }
-        r.text[pos] = '\0';
-    } else {
-        r.text[pos++] = digits[0];
-        if (n > 1) {
-            r.text[pos++] = '.';
-            for (i = 1; i < n; i++) r.text[pos++] = digits[i];
-        }
-        snprintf(r.text + pos, sizeof r.text - (size_t)pos, "e%c%02d", exponent < 0 ? '-' : '+',
-                 exponent < 0 ? -exponent : exponent);
-    }
-    return r;
-}
-
-/* Python's min(a, b) and max(a, b): the first argument unless the second is
- * strictly smaller (larger); this also fixes what happens with a NaN. */
-static double py_min(double a, double b) { return b < a ? b : a; }
-static double py_max(double a, double b) { return b > a ? b : a; }
-
-/* Python's round() of a float: to the nearest integer, ties to even (CPython's
- * float.__round__ without ndigits). */
-static double py_round(double x) {
-    double r = round(x);
-    if (fabs(x - r) == 0.5) r = 2.0 * round(x / 2.0);
-    return r;
-}
 
 /* ---------------------------------------------------------------------------------
  * The plant: ToraDynamics of toraplant_physics.py.
@@ -187,9 +90,6 @@ static void dynamics_init(Dynamics *d, const double *values) {
     d->mLL = d->mL * d->L;
     d->mLg = d->mL * d->g;
 }
-
-#define DIVISION_BY_ZERO "float division by zero"
-#define DOMAIN_ERROR "math domain error"
 
 /* ToraDynamics.accelerations: eq. (4) solved in closed form.  NULL, or the text of
  * the exception Python raises (math.sin(inf), a division by zero). */
@@ -441,42 +341,6 @@ static int advance_by(Integrator *it, const Dynamics *d, const double y0[N_STATE
     return 1;
 }
 
-/* ---------------------------------------------------------------------------------
- * Communication points as t0 + k h: CommunicationGrid of fmus/support.py.  A step
- * within 1e-12 of a 12-digit decimal is taken as that decimal (h0, from the first
- * step), a step within 1e-9 of h0 as h0, a time within 1e-9 s of t0 + k h0 as that
- * grid point; anything else is used as given.
- * ------------------------------------------------------------------------------ */
-#define GRID_TOLERANCE 1e-9
-
-typedef struct {
-    double start, step;    /* t0 and h0 (h0 if has_step) */
-    int32_t has_step;
-    int32_t reserved;
-} Grid;
-
-static void grid_snap(Grid *g, double *time, double *step) {
-    double h0, quotient, k, point;
-    if (!g->has_step) {
-        char text[40];
-        double decimal;
-        snprintf(text, sizeof text, "%.12g", *step);
-        decimal = strtod(text, NULL);
-        h0 = fabs(decimal - *step) <= 1e-12 * fabs(*step) ? decimal : *step;
-        /* Python keeps any first step as h0, and a zero or non-finite one makes every
-         * later round() raise; here such a step is simply not a grid step. */
-        if (!(isfinite(h0) && h0 > 0.0)) return;
-        g->step = h0;
-        g->has_step = 1;
-    }
-    h0 = g->step;
-    if (fabs(*step - h0) <= 1e-9 * h0) *step = h0;
-    quotient = (*time - g->start) / h0;
-    if (!isfinite(quotient)) return; /* Python: round() raises; the time is used as given */
-    k = py_round(quotient);
-    point = g->start + k * h0;
-    if (fabs(*time - point) <= GRID_TOLERANCE) *time = point;
-}
 
 /* ---------------------------------------------------------------------------------
  * Parameter validation: PlantParameters.problems() of toraplant_physics.py.
@@ -507,92 +371,28 @@ static int parameter_problems(const double *values, char *buffer, size_t capacit
     return count;
 }
 
+
 /* ---------------------------------------------------------------------------------
- * The instance.  ModelState is everything an FMU state holds; it has no pointers
- * and no implicit padding, so it is copied and serialized with memcpy.
+ * The model's part of the FMU state, and the hooks of the shared FMI layer.
  * ------------------------------------------------------------------------------ */
-typedef enum {
-    MODE_INSTANTIATED = 1,
-    MODE_INITIALIZATION,
-    MODE_STEP,
-    MODE_TERMINATED,
-    MODE_ERROR,
-} Mode;
-
-static const char *const MODE_NAMES[] = {"?", "instantiated", "initialization mode", "step mode", "terminated",
-                                         "error"};
-
-#define STATE_MAGIC 0x544f5241u /* "TORA" */
-#define STATE_VERSION 1u
-
 typedef struct {
-    uint32_t magic;
-    uint32_t mode;
-    double values[N_VARIABLES]; /* parameters, inputs, outputs */
-    double y[N_STATES];         /* q1 q2 q3 dq1 dq2 dq3 at `time` */
-    double time;                /* the last communication point reached */
+    double y[N_STATES];         /* q1 q2 q3 dq1 dq2 dq3 at the state's time */
     Dynamics dynamics;          /* from the parameters, at fmi2ExitInitializationMode */
     Integrator integrator;
-    Grid grid;                  /* the communication grid t0 + k h0 */
-} ModelState;
-
-typedef struct {
-    ModelState s;
-    char *instance_name;
-    fmi2CallbackLogger logger;
-    fmi2ComponentEnvironment environment;
-    int logging_on;
-    unsigned categories; /* bit i: LOG_CATEGORIES[i] enabled */
-} Instance;
-
-#define MESSAGE_CAPACITY 2048
-
-/* The logger gets a printf format: double every '%' of the ready-made message. */
-static void log_message(const Instance *inst, fmi2Status status, const char *category, const char *message) {
-    char escaped[2 * MESSAGE_CAPACITY];
-    size_t i, n = 0;
-    if (inst == NULL || inst->logger == NULL) return;
-    for (i = 0; message[i] && n + 2 < sizeof escaped; i++) {
-        if (message[i] == '%') escaped[n++] = '%';
-        escaped[n++] = message[i];
-    }
-    escaped[n] = '\0';
-    inst->logger(inst->environment, inst->instance_name, status, category, escaped);
-}
-
-/* Errors are always logged, as "<instance>: <message>" (like the Python slave). */
-static fmi2Status fail(Instance *inst, const char *message) {
-    char text[MESSAGE_CAPACITY + 256];
-    snprintf(text, sizeof text, "%s: %s", inst->instance_name, message);
-    log_message(inst, fmi2Error, "logStatusError", text);
-    return fmi2Error;
-}
-
-static fmi2Status fail_in_mode(Instance *inst, const char *function) {
-    char text[256];
-    snprintf(text, sizeof text, "%s must not be called in %s", function, MODE_NAMES[inst->s.mode]);
-    return fail(inst, text);
-}
-
-static void reset_state(ModelState *s) {
-    memset(s, 0, sizeof *s);
-    s->magic = STATE_MAGIC;
-    s->mode = MODE_INSTANTIATED;
-    memcpy(s->values, START_VALUES, sizeof s->values);
-}
+} PlantData;
 
 /* Outputs from the state y, with the accelerations for the current inputs
  * (the Python slave's _publish).  NULL, or the text of Python's exception. */
-static const char *publish(ModelState *s, const Dynamics *d, const double y[N_STATES]) {
+static const char *publish(double *values, const Dynamics *d, const double y[N_STATES]) {
     double a[3];
     const char *why;
     int i;
-    for (i = 0; i < N_STATES; i++) s->values[VR_q1 + i] = y[i];
-    why = accelerations(d, y[0], y[3], s->values[VR_Q1], s->values[VR_Q2], s->values[VR_Q3], a);
+    for (i = 0; i < N_STATES; i++) values[VR_q1 + i] = y[i];
+    why = accelerations(d, y[0], y[3], values[VR_Q1], values[VR_Q2], values[VR_Q3], a);
     if (why) return why;
-    s->values[VR_ddq1] = a[0];
-    s->values[VR_ddq2] = a[1];
-    s->values[VR_ddq3] = a[2];
+    values[VR_ddq1] = a[0];
+    values[VR_ddq2] = a[1];
+    values[VR_ddq3] = a[2];
     return NULL;
 }
 
@@ -601,477 +401,104 @@ static void initial_state(const double *values, double y[N_STATES]) {
     for (i = 0; i < N_STATES; i++) y[i] = values[VR_q1_0 + i];
 }
 
+static fmi2Status undefined_at_start(Instance *inst, const char *why) {
+    char text[MESSAGE_CAPACITY + 64];
+    snprintf(text, sizeof text, "accelerations undefined at the initial state (%s)", why);
+    return fmu_fail(inst, text);
+}
+
 /* Before initialization ends, outputs follow the parameters and inputs (the Python
  * slave's _preview): nothing changes while a parameter is out of range. */
-static fmi2Status preview(Instance *inst) {
-    char problems[MESSAGE_CAPACITY], text[MESSAGE_CAPACITY + 64];
+static fmi2Status plant_preview(Instance *inst) {
+    char problems[MESSAGE_CAPACITY];
+    double *values = fmu_values(inst);
+    PlantData *data = (PlantData *)fmu_data(inst);
     Dynamics d;
     const char *why;
-    if (parameter_problems(inst->s.values, problems, sizeof problems)) return fmi2OK;
-    dynamics_init(&d, inst->s.values);
-    initial_state(inst->s.values, inst->s.y);
-    why = publish(&inst->s, &d, inst->s.y);
-    if (why) {
-        snprintf(text, sizeof text, "accelerations undefined at the initial state (%s)", why);
-        return fail(inst, text);
-    }
-    return fmi2OK;
+    if (parameter_problems(values, problems, sizeof problems)) return fmi2OK;
+    dynamics_init(&d, values);
+    initial_state(values, data->y);
+    why = publish(values, &d, data->y);
+    return why ? undefined_at_start(inst, why) : fmi2OK;
 }
 
-static Instance *checked(fmi2Component c) {
-    Instance *inst = (Instance *)c;
-    return (inst != NULL && inst->s.magic == STATE_MAGIC) ? inst : NULL;
-}
-
-#define INSTANCE_OR_ERROR(c)                 \
-    Instance *inst = checked(c);             \
-    if (inst == NULL) return fmi2Error
-
-/* ---------------------------------------------------------------------------------
- * FMI 2.0: common functions
- * ------------------------------------------------------------------------------ */
-const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-
-const char *fmi2GetVersion(void) { return fmi2Version; }
-
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
-                               const fmi2String categories[]) {
-    unsigned mask = 0;
-    size_t i, j;
-    char text[256];
-    INSTANCE_OR_ERROR(c);
-    for (i = 0; i < nCategories; i++) {
-        for (j = 0; j < N_LOG_CATEGORIES; j++)
-            if (categories[i] && strcmp(categories[i], LOG_CATEGORIES[j]) == 0) break;
-        if (j == N_LOG_CATEGORIES) {
-            snprintf(text, sizeof text, "unknown log category %.100s", categories[i] ? categories[i] : "(null)");
-            return fail(inst, text);
-        }
-        mask |= 1u << j;
-    }
-    inst->logging_on = loggingOn ? 1 : 0;
-    inst->categories = nCategories ? mask : (1u << N_LOG_CATEGORIES) - 1u;
-    return fmi2OK;
-}
-
-fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
-                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
-                              fmi2Boolean visible, fmi2Boolean loggingOn) {
-    Instance probe, *inst;
-    const char *name = instanceName ? instanceName : "";
-    (void)fmuResourceLocation;
-    (void)visible;
-    memset(&probe, 0, sizeof probe);
-    probe.instance_name = (char *)name;
-    if (functions != NULL) {
-        probe.logger = functions->logger;
-        probe.environment = functions->componentEnvironment;
-    }
-    if (fmuType != fmi2CoSimulation) {
-        fail(&probe, MODEL_IDENTIFIER " is a co-simulation FMU only");
-        return NULL;
-    }
-    if (TORA_GUID[0] != '\0' && (fmuGUID == NULL || strcmp(fmuGUID, TORA_GUID) != 0)) {
-        fail(&probe, "wrong GUID: this binary belongs to " MODEL_IDENTIFIER " " TORA_GUID);
-        return NULL;
-    }
-    inst = (Instance *)calloc(1, sizeof *inst);
-    if (inst == NULL) {
-        fail(&probe, "out of memory");
-        return NULL;
-    }
-    inst->instance_name = (char *)malloc(strlen(name) + 1);
-    if (inst->instance_name == NULL) {
-        free(inst);
-        fail(&probe, "out of memory");
-        return NULL;
-    }
-    strcpy(inst->instance_name, name);
-    inst->logger = probe.logger;
-    inst->environment = probe.environment;
-    inst->logging_on = loggingOn ? 1 : 0;
-    inst->categories = (1u << N_LOG_CATEGORIES) - 1u;
-    reset_state(&inst->s);
-    return inst;
-}
-
-void fmi2FreeInstance(fmi2Component c) {
-    Instance *inst = checked(c);
-    if (inst == NULL) return;
-    inst->s.magic = 0;
-    free(inst->instance_name);
-    free(inst);
-}
-
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
-    INSTANCE_OR_ERROR(c);
-    (void)toleranceDefined; /* the tolerances are the parameters rtol and atol */
-    (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
-    if (inst->s.mode != MODE_INSTANTIATED) return fail_in_mode(inst, "fmi2SetupExperiment");
-    inst->s.time = startTime;
-    inst->s.grid.start = startTime;
-    inst->s.grid.has_step = 0;
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    INSTANCE_OR_ERROR(c);
-    if (inst->s.mode != MODE_INSTANTIATED) return fail_in_mode(inst, "fmi2EnterInitializationMode");
-    inst->s.mode = MODE_INITIALIZATION;
-    return fmi2OK;
-}
-
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    char problems[MESSAGE_CAPACITY], text[MESSAGE_CAPACITY + 64];
-    ModelState *s;
+static fmi2Status plant_exit_initialization(Instance *inst) {
+    char problems[MESSAGE_CAPACITY];
+    double *values = fmu_values(inst);
+    PlantData *data = (PlantData *)fmu_data(inst);
     const char *why;
-    INSTANCE_OR_ERROR(c);
-    s = &inst->s;
-    if (s->mode != MODE_INITIALIZATION) return fail_in_mode(inst, "fmi2ExitInitializationMode");
-    if (parameter_problems(s->values, problems, sizeof problems)) return fail(inst, problems);
-    dynamics_init(&s->dynamics, s->values);
-    memset(&s->integrator, 0, sizeof s->integrator);
-    s->integrator.rtol = s->values[VR_rtol];
-    s->integrator.atol = s->values[VR_atol];
-    initial_state(s->values, s->y);
-    why = publish(s, &s->dynamics, s->y);
-    if (why) {
-        snprintf(text, sizeof text, "accelerations undefined at the initial state (%s)", why);
-        return fail(inst, text);
-    }
-    s->mode = MODE_STEP;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Terminate(fmi2Component c) {
-    INSTANCE_OR_ERROR(c);
-    if (inst->s.mode != MODE_INITIALIZATION && inst->s.mode != MODE_STEP && inst->s.mode != MODE_ERROR)
-        return fail_in_mode(inst, "fmi2Terminate");
-    inst->s.mode = MODE_TERMINATED;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Reset(fmi2Component c) {
-    INSTANCE_OR_ERROR(c);
-    reset_state(&inst->s);
-    return fmi2OK;
-}
-
-/* ---------------------------------------------------------------------------------
- * Getting and setting values
- * ------------------------------------------------------------------------------ */
-static fmi2Status unknown_reference(Instance *inst, fmi2ValueReference vr, const char *type) {
-    char text[128];
-    snprintf(text, sizeof text, "no %s variable with value reference %u", type, (unsigned)vr);
-    return fail(inst, text);
-}
-
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    size_t i;
-    INSTANCE_OR_ERROR(c);
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fail(inst, "fmi2GetReal: NULL argument");
-    if (inst->s.mode == MODE_INSTANTIATED || inst->s.mode == MODE_INITIALIZATION) {
-        fmi2Status status = preview(inst);
-        if (status != fmi2OK) return status;
-    }
-    for (i = 0; i < nvr; i++) {
-        if (vr[i] >= N_VARIABLES) return unknown_reference(inst, vr[i], "Real");
-        value[i] = inst->s.values[vr[i]];
-    }
-    return fmi2OK;
+    if (parameter_problems(values, problems, sizeof problems)) return fmu_fail(inst, problems);
+    dynamics_init(&data->dynamics, values);
+    memset(&data->integrator, 0, sizeof data->integrator);
+    data->integrator.rtol = values[VR_rtol];
+    data->integrator.atol = values[VR_atol];
+    initial_state(values, data->y);
+    why = publish(values, &data->dynamics, data->y);
+    return why ? undefined_at_start(inst, why) : fmi2OK;
 }
 
 /* rtol or atol set after initialization: validate, then hand it to the integrator
  * (the Python slave's _retune); a refused value is taken back. */
-static fmi2Status retune(Instance *inst, fmi2ValueReference vr) {
+static fmi2Status plant_retune(Instance *inst, fmi2ValueReference vr, double old_value) {
     char problems[MESSAGE_CAPACITY];
-    ModelState *s = &inst->s;
-    if (parameter_problems(s->values, problems, sizeof problems)) {
-        s->values[vr] = vr == VR_rtol ? s->integrator.rtol : s->integrator.atol;
-        return fail(inst, problems);
+    double *values = fmu_values(inst);
+    PlantData *data = (PlantData *)fmu_data(inst);
+    if (parameter_problems(values, problems, sizeof problems)) {
+        values[vr] = old_value;
+        return fmu_fail(inst, problems);
     }
     if (vr == VR_rtol)
-        s->integrator.rtol = s->values[vr];
+        data->integrator.rtol = values[vr];
     else
-        s->integrator.atol = s->values[vr];
+        data->integrator.atol = values[vr];
     return fmi2OK;
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
-    char text[256];
-    size_t i;
-    int mode;
-    INSTANCE_OR_ERROR(c);
-    mode = (int)inst->s.mode;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fail(inst, "fmi2SetReal: NULL argument");
-    if (mode != MODE_INSTANTIATED && mode != MODE_INITIALIZATION && mode != MODE_STEP)
-        return fail_in_mode(inst, "fmi2SetReal");
-    for (i = 0; i < nvr; i++) {
-        Kind kind;
-        if (vr[i] >= N_VARIABLES) return unknown_reference(inst, vr[i], "Real");
-        kind = KINDS[vr[i]];
-        if (kind == KIND_OUTPUT || (kind == KIND_FIXED && mode == MODE_STEP)) {
-            snprintf(text, sizeof text, "%s is %s; it cannot be set in %s", VARIABLE_NAMES[vr[i]],
-                     kind == KIND_OUTPUT ? "an output" : "a fixed parameter", MODE_NAMES[mode]);
-            return fail(inst, text);
-        }
-        inst->s.values[vr[i]] = value[i];
-        if (kind == KIND_TUNABLE && mode == MODE_STEP) {
-            fmi2Status status = retune(inst, vr[i]);
-            if (status != fmi2OK) return status;
-        }
-    }
-    return fmi2OK;
-}
-
-static fmi2Status no_variables(fmi2Component c, size_t nvr, const fmi2ValueReference vr[], const char *type) {
-    INSTANCE_OR_ERROR(c);
-    if (nvr == 0) return fmi2OK;
-    return unknown_reference(inst, vr ? vr[0] : 0, type);
-}
-
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    (void)value;
-    return no_variables(c, nvr, vr, "Integer");
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
-    (void)value;
-    return no_variables(c, nvr, vr, "Boolean");
-}
-
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    (void)value;
-    return no_variables(c, nvr, vr, "String");
-}
-
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    (void)value;
-    return no_variables(c, nvr, vr, "Integer");
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
-    (void)value;
-    return no_variables(c, nvr, vr, "Boolean");
-}
-
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
-    (void)value;
-    return no_variables(c, nvr, vr, "String");
-}
-
-/* ---------------------------------------------------------------------------------
- * FMU state: a heap copy of ModelState; serialized as a header and its bytes.
- * ------------------------------------------------------------------------------ */
-static const char SERIAL_MAGIC[8] = {'T', 'O', 'R', 'A', 'N', 'A', 'T', '\0'};
-#define SERIAL_HEADER 16 /* magic[8], version (uint32), payload size (uint32) */
-#define SERIAL_SIZE (SERIAL_HEADER + sizeof(ModelState))
-
-static int valid_state(const ModelState *s) {
-    return s != NULL && s->magic == STATE_MAGIC && s->mode >= MODE_INSTANTIATED && s->mode <= MODE_ERROR &&
-           (s->integrator.has_step_size == 0 || s->integrator.has_step_size == 1) &&
-           (s->grid.has_step == 0 || s->grid.has_step == 1);
-}
-
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    ModelState *copy;
-    INSTANCE_OR_ERROR(c);
-    if (FMUstate == NULL) return fail(inst, "fmi2GetFMUstate: NULL argument");
-    if (inst->s.mode == MODE_ERROR) return fail_in_mode(inst, "fmi2GetFMUstate");
-    copy = (ModelState *)*FMUstate;
-    if (copy == NULL) {
-        copy = (ModelState *)calloc(1, sizeof *copy);
-        if (copy == NULL) return fail(inst, "fmi2GetFMUstate: out of memory");
-    } else if (!valid_state(copy)) {
-        return fail(inst, "fmi2GetFMUstate: not an FMU state of " MODEL_IDENTIFIER);
-    }
-    memcpy(copy, &inst->s, sizeof *copy);
-    *FMUstate = copy;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    INSTANCE_OR_ERROR(c);
-    if (!valid_state((const ModelState *)FMUstate))
-        return fail(inst, "fmi2SetFMUstate: not an FMU state of " MODEL_IDENTIFIER);
-    memcpy(&inst->s, FMUstate, sizeof inst->s);
-    return fmi2OK;
-}
-
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    ModelState *s;
-    INSTANCE_OR_ERROR(c);
-    if (FMUstate == NULL || *FMUstate == NULL) return fmi2OK;
-    s = (ModelState *)*FMUstate;
-    if (!valid_state(s)) return fail(inst, "fmi2FreeFMUstate: not an FMU state of " MODEL_IDENTIFIER);
-    s->magic = 0;
-    free(s);
-    *FMUstate = NULL;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
-    INSTANCE_OR_ERROR(c);
-    if (size == NULL) return fail(inst, "fmi2SerializedFMUstateSize: NULL argument");
-    if (!valid_state((const ModelState *)FMUstate))
-        return fail(inst, "fmi2SerializedFMUstateSize: not an FMU state of " MODEL_IDENTIFIER);
-    *size = SERIAL_SIZE;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
-    uint32_t version = STATE_VERSION, payload = (uint32_t)sizeof(ModelState);
-    INSTANCE_OR_ERROR(c);
-    if (!valid_state((const ModelState *)FMUstate))
-        return fail(inst, "fmi2SerializeFMUstate: not an FMU state of " MODEL_IDENTIFIER);
-    if (serializedState == NULL || size < SERIAL_SIZE)
-        return fail(inst, "fmi2SerializeFMUstate: buffer too small (see fmi2SerializedFMUstateSize)");
-    memcpy(serializedState, SERIAL_MAGIC, sizeof SERIAL_MAGIC);
-    memcpy(serializedState + 8, &version, sizeof version);
-    memcpy(serializedState + 12, &payload, sizeof payload);
-    memcpy(serializedState + SERIAL_HEADER, FMUstate, sizeof(ModelState));
-    return fmi2OK;
-}
-
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
-                                   fmi2FMUstate *FMUstate) {
-    uint32_t version, payload;
-    ModelState incoming, *target;
-    INSTANCE_OR_ERROR(c);
-    if (serializedState == NULL || FMUstate == NULL) return fail(inst, "fmi2DeSerializeFMUstate: NULL argument");
-    if (size != SERIAL_SIZE || memcmp(serializedState, SERIAL_MAGIC, sizeof SERIAL_MAGIC) != 0)
-        return fail(inst, "fmi2DeSerializeFMUstate: not a serialized FMU state of this " MODEL_IDENTIFIER " binary");
-    memcpy(&version, serializedState + 8, sizeof version);
-    memcpy(&payload, serializedState + 12, sizeof payload);
-    memcpy(&incoming, serializedState + SERIAL_HEADER, sizeof incoming);
-    if (version != STATE_VERSION || payload != sizeof(ModelState) || !valid_state(&incoming))
-        return fail(inst, "fmi2DeSerializeFMUstate: not a serialized FMU state of this " MODEL_IDENTIFIER " binary");
-    target = (ModelState *)*FMUstate;
-    if (target == NULL) {
-        target = (ModelState *)calloc(1, sizeof *target);
-        if (target == NULL) return fail(inst, "fmi2DeSerializeFMUstate: out of memory");
-    } else if (!valid_state(target)) {
-        return fail(inst, "fmi2DeSerializeFMUstate: not an FMU state of " MODEL_IDENTIFIER);
-    }
-    memcpy(target, &incoming, sizeof *target);
-    *FMUstate = target;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
-                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
-                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
-    INSTANCE_OR_ERROR(c);
-    (void)vUnknown_ref;
-    (void)nUnknown;
-    (void)vKnown_ref;
-    (void)nKnown;
-    (void)dvKnown;
-    (void)dvUnknown;
-    return fail(inst, "fmi2GetDirectionalDerivative is not provided");
-}
-
-/* ---------------------------------------------------------------------------------
- * FMI 2.0: co-simulation
- * ------------------------------------------------------------------------------ */
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                       const fmi2Integer order[], const fmi2Real value[]) {
-    INSTANCE_OR_ERROR(c);
-    (void)vr;
-    (void)order;
-    (void)value;
-    if (nvr == 0) return fmi2OK;
-    return fail(inst, "fmi2SetRealInputDerivatives: inputs cannot be interpolated");
-}
-
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                        const fmi2Integer order[], fmi2Real value[]) {
-    INSTANCE_OR_ERROR(c);
-    (void)vr;
-    (void)order;
-    (void)value;
-    if (nvr == 0) return fmi2OK;
-    return fail(inst, "fmi2GetRealOutputDerivatives: no output derivatives are provided");
-}
-
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
-                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+static fmi2Status plant_do_step(Instance *inst, double raw_time, double time, double step) {
     char message[MESSAGE_CAPACITY], text[MESSAGE_CAPACITY + 64];
-    double inputs[3], y_new[N_STATES], time = currentCommunicationPoint, step = communicationStepSize;
+    double inputs[3], y_new[N_STATES];
+    double *values = fmu_values(inst);
+    PlantData *data = (PlantData *)fmu_data(inst);
     const char *why;
-    ModelState *s;
-    INSTANCE_OR_ERROR(c);
-    (void)noSetFMUStatePriorToCurrentPoint;
-    s = &inst->s;
-    if (s->mode != MODE_STEP) return fail_in_mode(inst, "fmi2DoStep");
-    inputs[0] = s->values[VR_Q1];
-    inputs[1] = s->values[VR_Q2];
-    inputs[2] = s->values[VR_Q3];
+    inputs[0] = values[VR_Q1];
+    inputs[1] = values[VR_Q2];
+    inputs[2] = values[VR_Q3];
     if (!isfinite(inputs[0]) || !isfinite(inputs[1]) || !isfinite(inputs[2])) {
         snprintf(message, sizeof message, "non-finite input Q = (%s, %s, %s) at t = %s", py_repr(inputs[0]).text,
-                 py_repr(inputs[1]).text, py_repr(inputs[2]).text, py_repr(currentCommunicationPoint).text);
-        s->mode = MODE_ERROR;
-        return fail(inst, message);
+                 py_repr(inputs[1]).text, py_repr(inputs[2]).text, py_repr(raw_time).text);
+        return fmu_fail(inst, message);
     }
-    grid_snap(&s->grid, &time, &step);
-    if (advance_by(&s->integrator, &s->dynamics, s->y, step, inputs, time, y_new, message, sizeof message)) {
-        s->mode = MODE_ERROR;
-        return fail(inst, message);
-    }
-    memcpy(s->y, y_new, sizeof s->y);
-    s->time = time + step;
-    why = publish(s, &s->dynamics, s->y);
+    if (advance_by(&data->integrator, &data->dynamics, data->y, step, inputs, time, y_new, message, sizeof message))
+        return fmu_fail(inst, message);
+    memcpy(data->y, y_new, sizeof data->y);
+    why = publish(values, &data->dynamics, data->y);
     if (why) {
         snprintf(text, sizeof text, "accelerations undefined at t = %s (%s)", py_repr(time + step).text, why);
-        s->mode = MODE_ERROR;
-        return fail(inst, text);
+        return fmu_fail(inst, text);
     }
     return fmi2OK;
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c) {
-    INSTANCE_OR_ERROR(c);
-    return fail(inst, "fmi2CancelStep: fmi2DoStep never returns fmi2Pending");
+static int plant_valid_data(const void *data) {
+    const PlantData *p = (const PlantData *)data;
+    return p->integrator.has_step_size == 0 || p->integrator.has_step_size == 1;
 }
 
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
-    INSTANCE_OR_ERROR(c);
-    (void)s;
-    (void)value;
-    return fmi2Discard; /* no asynchronous steps: no status to report */
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
-    INSTANCE_OR_ERROR(c);
-    if (s == fmi2LastSuccessfulTime && value != NULL) {
-        *value = inst->s.time;
-        return fmi2OK;
-    }
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
-    INSTANCE_OR_ERROR(c);
-    (void)s;
-    (void)value;
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
-    INSTANCE_OR_ERROR(c);
-    if (s == fmi2Terminated && value != NULL) {
-        *value = fmi2False; /* the plant never asks to end the simulation */
-        return fmi2OK;
-    }
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
-    INSTANCE_OR_ERROR(c);
-    (void)s;
-    (void)value;
-    return fmi2Discard;
-}
+const Model MODEL = {
+    "ToraPlantNative",
+    MODEL_GUID,
+    N_VARIABLES,
+    VARIABLE_NAMES,
+    START_VALUES,
+    KINDS,
+    TYPES,
+    sizeof(PlantData),
+    0x544f5241u, /* "TORA" */
+    2u,          /* layout of the state block */
+    {'T', 'O', 'R', 'A', 'N', 'A', 'T', '\0'},
+    plant_preview,
+    plant_exit_initialization,
+    plant_retune,
+    plant_do_step,
+    plant_valid_data,
+};
