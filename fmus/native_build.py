@@ -194,7 +194,8 @@ def render_variable_table(variables: list[dict]) -> str:
     rows = []
     for v in variables:
         value = table_value(v)
-        text = "0" if value is None else (repr(value) if v.get("type", "Real") == "Real" else str(int(value)))
+        real = v.get("type", "Real") == "Real"
+        text = ("0.0" if real else "0") if value is None else (repr(value) if real else str(int(value)))
         rows.append(f"X({v['name']}, {text}, {kind_token(v)})")
     width = max(len(row) for row in rows) + 1
     lines = ["#define MODEL_VARIABLES(X)".ljust(width + 4) + "\\"]
