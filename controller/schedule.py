@@ -28,7 +28,9 @@ class RotarySchedule:
             raise ValueError(f"tau_na must be finite and >= 0 (got {tau_na})")
         self.slots = tuple(float(s) for s in slots)
         self.tau_na = float(tau_na)
-        self.period = sum(self.slots)
+        # Added in this order, not with sum(): from Python 3.12 on, sum() of floats is
+        # compensated and can differ in the last bit (the native controller adds so too).
+        self.period = self.slots[0] + self.slots[1] + self.slots[2]
         self._starts = (0.0, self.slots[0], self.slots[0] + self.slots[1])
 
     def locate(self, t: float) -> tuple[int, float]:

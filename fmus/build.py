@@ -106,17 +106,20 @@ RECIPES: dict[str, FmuRecipe] = {
 def build_all(out_dir: Path, native: bool = True) -> dict[str, Path]:
     """Build every FMU of the project into out_dir; returns model name -> path.
 
-    The native plant (ToraPlantNative.fmu, C) needs a C compiler; without one it is
-    left out with a warning, since nothing else depends on it.
+    The native FMUs (ToraPlantNative.fmu, SsgfptControllerNative.fmu: C) need a C
+    compiler; without one they are left out with a warning, since nothing else
+    depends on them.
     """
     from .native_build import CompilerNotFound, build_native_plant
+    from .native_controller import MODEL_IDENTIFIER as NATIVE_CONTROLLER, build_native_controller
 
     built = {name: build_fmu(recipe, out_dir) for name, recipe in RECIPES.items()}
     if native:
-        try:
-            built["ToraPlantNative"] = build_native_plant(Path(out_dir))
-        except CompilerNotFound as error:
-            warnings.warn(f"ToraPlantNative.fmu not built: {error}", stacklevel=2)
+        for name, build in (("ToraPlantNative", build_native_plant), (NATIVE_CONTROLLER, build_native_controller)):
+            try:
+                built[name] = build(Path(out_dir))
+            except CompilerNotFound as error:
+                warnings.warn(f"{name}.fmu not built: {error}", stacklevel=2)
     return built
 
 

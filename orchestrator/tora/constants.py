@@ -15,6 +15,8 @@ __all__ = [
     "JACOBI_PARAMETER_SET",
     "MODES",
     "MODE_PARAMETER",
+    "NATIVE_INSTANCE_OF_MODEL",
+    "NATIVE_SYSTEM_FILE",
     "REFERENCE_COLUMNS",
     "SYSTEM_FILE",
     "UNITS",
@@ -31,6 +33,9 @@ JACOBI_PARAMETER_SET = "jacobi"
 
 #: FMU model name -> instance name in the default system (stepping order).
 INSTANCE_OF_MODEL = {"SsgfptController": "controller", "ToraPlant": "plant"}
+#: The same closed loop of the native (C) FMUs, where a C compiler built them.
+NATIVE_SYSTEM_FILE = "ToraClosedLoopNative.ssp"
+NATIVE_INSTANCE_OF_MODEL = {"SsgfptControllerNative": "controller", "ToraPlantNative": "plant"}
 #: Reduced columns kept in the committed reference results, per model.
 REFERENCE_COLUMNS = {"ToraPlant": ["q1", "q2", "q3"], "SsgfptController": ["Q1"]}
 

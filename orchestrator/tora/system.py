@@ -16,10 +16,12 @@ from .constants import (
     DEFAULT_STOP_TIME,
     INSTANCE_OF_MODEL,
     JACOBI_PARAMETER_SET,
+    NATIVE_INSTANCE_OF_MODEL,
+    NATIVE_SYSTEM_FILE,
     SYSTEM_FILE,
 )
 
-__all__ = ["build_default_system", "build_products", "closed_loop_connections", "default_system"]
+__all__ = ["build_default_system", "build_products", "closed_loop_connections", "default_system", "write_closed_loop"]
 
 #: What the plant sends to the controller.
 SIGNALS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in AXES]
@@ -33,22 +35,35 @@ def closed_loop_connections(controller: str = "controller", plant: str = "plant"
 
 
 def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True) -> Path:
-    """Build the FMUs (with ``native``: also ToraPlantNative.fmu) and
-    ToraClosedLoop.ssp into out_dir; returns the .ssp path."""
-    from fmpy import read_model_description
+    """Build the FMUs and ToraClosedLoop.ssp into out_dir; returns the .ssp path.
 
+    With ``native`` also the native FMUs and, where both were built (a C compiler is
+    present), ToraClosedLoopNative.ssp: the same system of the native FMUs."""
     from fmus.build import build_all
 
     out_dir = Path(out_dir)
     fmus = build_all(out_dir, native=native)
+    native_system = out_dir / NATIVE_SYSTEM_FILE
+    if all(model in fmus for model in NATIVE_INSTANCE_OF_MODEL):
+        write_closed_loop(native_system, "ToraClosedLoopNative", fmus, NATIVE_INSTANCE_OF_MODEL)
+    elif native:
+        native_system.unlink(missing_ok=True)  # it would name FMUs of an earlier build
+    return write_closed_loop(out_dir / SYSTEM_FILE, "ToraClosedLoop", fmus, INSTANCE_OF_MODEL)
+
+
+def write_closed_loop(path: Path, name: str, fmus: dict[str, Path], instance_of_model: dict[str, str]) -> Path:
+    """Write the closed loop of these FMUs (model name -> file; model -> instance, in
+    stepping order) with the default experiment and the Jacobi parameter set."""
+    from fmpy import read_model_description
+
     connections = closed_loop_connections()
     components = []
-    for model, instance in INSTANCE_OF_MODEL.items():
+    for model, instance in instance_of_model.items():
         description = read_model_description(fmus[model], validate=False)
         inputs = [c.target_variable for c in connections if c.target_instance == instance]
         components.append(ComponentSpec(instance, fmus[model], connectors=fmu_connectors(description.modelVariables, inputs)))
     system = SystemSpec(
-        "ToraClosedLoop",
+        name,
         components,
         connections,
         step_size=DEFAULT_STEP_SIZE,
@@ -60,7 +75,7 @@ def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True)
         # and our master apply it only when asked by name (docs/other-tools.md).
         default_parameter_set=JACOBI_PARAMETER_SET,
     )
-    return write_ssp(out_dir / SYSTEM_FILE, system)
+    return write_ssp(path, system)
 
 
 def default_system(build_dir: Path = DEFAULT_BUILD_DIR) -> Path:
@@ -74,4 +89,5 @@ def default_system(build_dir: Path = DEFAULT_BUILD_DIR) -> Path:
 def build_products(out_dir: Path = DEFAULT_BUILD_DIR) -> list[Path]:
     """``tora-cosim build``: every FMU and system file, built into out_dir."""
     ssp = build_default_system(Path(out_dir))
-    return sorted(Path(out_dir).glob("*.fmu")) + [ssp]
+    native = Path(out_dir) / NATIVE_SYSTEM_FILE
+    return sorted(Path(out_dir).glob("*.fmu")) + [ssp] + ([native] if native.exists() else [])
