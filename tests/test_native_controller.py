@@ -22,6 +22,7 @@ from controller.ssgfpt import Ssgfpt
 from fmus import native_build, native_controller
 from fmus.native_build import NativeBuildError
 from orchestrator import api
+from orchestrator.ssp import load_ssp
 
 NATIVE = "SsgfptControllerNative.fmu"
 INPUTS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in (1, 2, 3)]
@@ -100,12 +101,25 @@ def test_the_c_table_is_the_generated_one_and_a_stale_one_stops_the_build():
             native_build.check_variable_table(variables, source.replace(old, new))
 
 
-def test_a_changed_python_default_stops_the_build(monkeypatch):
+def test_a_changed_python_default_stops_the_build():
     source = native_controller.SOURCE.read_text()
     variables = native_controller.model_variables()
     changed = [dict(v, start=4.5) if v["name"] == "Lambda" else v for v in variables]
     with pytest.raises(NativeBuildError, match="Lambda = 4.5"):
         native_build.check_variable_table(changed, source)
+
+
+def test_the_native_system_is_the_default_system_of_the_native_fmus(built):
+    with load_ssp(built / "ToraClosedLoop.ssp") as default, load_ssp(built / "ToraClosedLoopNative.ssp") as native:
+        a, b = default.spec, native.spec
+        assert b.name == "ToraClosedLoopNative"
+        assert [c.name for c in b.components] == [c.name for c in a.components] == ["controller", "plant"]
+        assert [read_model_description(str(c.fmu)).modelName for c in b.components] == [
+            "SsgfptControllerNative", "ToraPlantNative"]
+        assert b.connections == a.connections
+        assert (b.step_size, b.start_time, b.stop_time) == (a.step_size, a.start_time, a.stop_time)
+        assert b.parameter_sets == a.parameter_sets and b.parameter_sets
+        assert [c.start_values for c in b.components] == [c.start_values for c in a.components]
 
 
 # -- the closed loop, bit for bit -----------------------------------------------------------
