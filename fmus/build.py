@@ -111,7 +111,8 @@ def build_all(out_dir: Path, native: bool = True) -> dict[str, Path]:
     depends on them.
     """
     from .native_build import CompilerNotFound, build_native_plant
-    from .native_controller import MODEL_IDENTIFIER as NATIVE_CONTROLLER, build_native_controller
+    from .native_controller import MODEL_IDENTIFIER as NATIVE_CONTROLLER
+    from .native_controller import build_native_controller
 
     built = {name: build_fmu(recipe, out_dir) for name, recipe in RECIPES.items()}
     if native:

@@ -59,14 +59,16 @@ def test_same_interface_as_the_python_controller(built):
     native = read_model_description(str(built / NATIVE))
     python = read_model_description(str(built / "SsgfptController.fmu"))
     # Start values as numbers: pythonfmu writes "4" where we write "4.0".
-    typed = lambda d: [(*row[:5], None if row[5] is None else float(row[5] in ("true", "1") if row[4] == "Boolean"
-                        else row[5]), *row[6:]) for row in _interface(d)]
+    def typed(d):
+        return [(*row[:5], None if row[5] is None else float(row[5] in ("true", "1") if row[4] == "Boolean"
+                            else row[5]), *row[6:]) for row in _interface(d)]
     assert typed(native) == typed(python)
     assert native.coSimulation.modelIdentifier == "SsgfptControllerNative"
     assert native.coSimulation.canGetAndSetFMUstate and native.coSimulation.canSerializeFMUstate
     assert not native.coSimulation.needsExecutionTool
-    experiment = lambda d: (float(d.defaultExperiment.startTime), float(d.defaultExperiment.stopTime),
-                            float(d.defaultExperiment.stepSize))
+    def experiment(d):
+        return (float(d.defaultExperiment.startTime), float(d.defaultExperiment.stopTime),
+                                float(d.defaultExperiment.stepSize))
     assert experiment(native) == experiment(python)
     for part in ("outputs", "initialUnknowns"):
         assert [u.variable.name for u in getattr(native, part)] == [u.variable.name for u in getattr(python, part)]
