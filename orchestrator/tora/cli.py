@@ -26,7 +26,7 @@ EXIT_INTERRUPTED = 130
 
 
 def _add_build(sub) -> None:
-    p = sub.add_parser("build", help="build ToraPlant.fmu, SsgfptController.fmu and ToraClosedLoop.ssp")
+    p = sub.add_parser("build", help="build the FMUs (pythonfmu, and native with a C compiler) and the system files")
     p.add_argument("--out", type=Path, default=DEFAULT_BUILD_DIR, help="output folder (default: build/)")
     p.set_defaults(handler=_build)
 
