@@ -1,32 +1,28 @@
 """Build the project's FMUs with pythonfmu, then add what pythonfmu leaves out.
 
 Each FMU is staged in a temporary folder with module names of its own
-(``<prefix>_...``), built by pythonfmu's ``FmuBuilder``, and post-processed:
-
-* pythonfmu's own package moves to ``resources/<prefix>_pythonfmu`` so two FMUs in one
-  interpreter never share a module (see ``fmus/support.py``);
-* ``ModelStructure/InitialUnknowns`` is filled in (pythonfmu leaves it empty, which
-  ``fmpy validate`` reports);
-* the Linux binary's exit hook is disarmed (see :func:`disarm_exit_hook`): as shipped,
-  it frees pythonfmu's interpreter state twice when the host process exits; and a
-  failed step is reported as fmi2Error (see :func:`report_step_failures_as_errors`);
-* the FMU's readme goes to ``documentation/`` and its reference results (if any) to
-  ``extra/org.fmi-standard.fmi-ls-ref/`` (``<Model>_ref.csv``, ``<Model>_ref.opt``, and
-  the same under ``non_adaptive/``).
+(``<prefix>_...``), built by pythonfmu's ``FmuBuilder``, and post-processed with the
+workarounds of ``fmus/pythonfmu_compat.py`` (checked first: pythonfmu 0.7.0 exactly):
+pythonfmu's package under a private name, ``InitialUnknowns`` filled in, the loader
+shim as ``binaries/linux64/<id>.so`` in front of pythonfmu's library (exit hook
+disarmed), no Windows binary.  Units go into ``UnitDefinitions`` and each Real's
+``unit`` attribute (``fmus/units.py``).  The FMU's readme goes to ``documentation/``
+and its reference results (if any) to ``extra/org.fmi-standard.fmi-ls-ref/``
+(``<Model>_ref.csv``, ``<Model>_ref.opt``, and the same under ``non_adaptive/``).
 """
 
 from __future__ import annotations
 
 import shutil
-import struct
 import sys
 import tempfile
 import warnings
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from xml.dom import minidom
-from xml.etree import ElementTree
+
+from . import pythonfmu_compat as compat
+from .units import add_units, units_of_slave_module
 
 __all__ = ["FMU_FOLDER", "FmuRecipe", "RECIPES", "build_fmu", "build_all"]
 
@@ -41,24 +37,6 @@ LS_REF_MANIFEST = """<?xml version="1.0" encoding="UTF-8"?>
     (ToraClosedLoop, 30 s at 1 ms, Gauss-Seidel): MODEL_ref.csv/.opt adaptive (the FMU defaults),
     non_adaptive/MODEL_ref.csv/.opt with controller.adaptive = false."/>
 """
-
-
-#: The script pythonfmu 0.7 executes (again, in the module's namespace) for every
-#: instance.  Executed that way, every class it defines stays alive for good (about
-#: 20 kB per instance), and the namespace loses one reference per instance that was
-#: never taken (with nothing else holding it, the second instance crashes the host).
-#: So the class is defined once, in its own module, and the script balances the books.
-ENTRY_SCRIPT = '''"""Entry script of {model}.fmu; the slave class is defined in {module}.
-
-pythonfmu executes this file again for every instance and then releases this
-module's namespace once more than it acquired it: each execution adds the
-reference that release takes away.
-"""
-
-from {module} import {model}  # noqa: F401
-
-globals().setdefault("_references_for_pythonfmu", []).append(globals())
-'''
 
 
 @dataclass(frozen=True)
@@ -126,17 +104,8 @@ def build_all(out_dir: Path, native: bool = True) -> dict[str, Path]:
 
 def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
     """Stage, build and post-process one FMU; returns the path of the .fmu."""
-    import pythonfmu  # build-time dependency only
-    from pythonfmu import FmuBuilder
-
-    binaries = Path(pythonfmu.__file__).parent / "resources" / "binaries"
-    if not binaries.is_dir():
-        # A pythonfmu FMU loaded into this process puts its private copy of
-        # pythonfmu (without binaries) on sys.path.
-        raise RuntimeError(
-            f"pythonfmu was imported from {Path(pythonfmu.__file__).parent}, which has no binaries "
-            "(an FMU's embedded copy?): build the FMUs in a fresh process"
-        )
+    compat.check_installed()
+    from pythonfmu import FmuBuilder  # build-time dependency only
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -150,7 +119,7 @@ def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
             staging = Path(tmp) / "stage"
             staging.mkdir()
             script = staging / f"{recipe.entry_name}.py"
-            script.write_text(ENTRY_SCRIPT.format(model=recipe.model_name, module=recipe.slave_module.stem))
+            script.write_text(compat.ENTRY_SCRIPT.format(model=recipe.model_name, module=recipe.slave_module.stem))
             shutil.copy2(recipe.slave_module, staging / recipe.slave_module.name)
             project_files = [staging / recipe.slave_module.name]
             for module in recipe.modules:
@@ -164,8 +133,10 @@ def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
                 project_files.append(staging / name)
             raw = Path(tmp) / f"{recipe.model_name}.fmu"
             FmuBuilder.build_FMU(script, dest=raw, project_files=project_files, **recipe.options)
+            # The builder imported the staged slave module: its tables give the units.
+            units = units_of_slave_module(sys.modules[recipe.slave_module.stem])
             target = out_dir / f"{recipe.model_name}.fmu"
-            _post_process(raw, target, recipe)
+            _post_process(raw, target, recipe, units)
     finally:
         # pythonfmu imports the slave script into this process and leaves its folder
         # on sys.path; a stale module would shadow the FMU's own copy later on.
@@ -176,22 +147,22 @@ def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
     return target
 
 
-def _post_process(raw: Path, target: Path, recipe: FmuRecipe) -> None:
-    private = f"resources/{recipe.prefix}_pythonfmu/"
+def _post_process(raw: Path, target: Path, recipe: FmuRecipe, units: dict[str, str]) -> None:
     partial = target.with_suffix(".fmu.part")
     # Level 1: nearly the size of the default level at a fifth of the time (the
     # reference CSVs are most of the bytes).
     with zipfile.ZipFile(raw) as source, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as sink:
         for item in source.infolist():
             data = source.read(item)
-            name = item.filename
-            if name.startswith("resources/pythonfmu/"):
-                name = private + name[len("resources/pythonfmu/"):]
-            elif name == "modelDescription.xml":
-                data = complete_model_structure(data)
-            elif name.startswith("binaries/linux64/") and name.endswith(".so"):
-                data = report_step_failures_as_errors(disarm_exit_hook(data))
-            sink.writestr(name, data)
+            name = compat.private_resource_name(item.filename, recipe.prefix)
+            if name == "modelDescription.xml":
+                sink.writestr(name, add_units(compat.complete_model_structure(data), units))
+            elif name.startswith("binaries/"):
+                entries = compat.platform_binaries(name, data, recipe.model_name) if name.endswith(".so") else {}
+                for entry, binary in entries.items():
+                    _write_executable(sink, entry, binary)
+            else:
+                sink.writestr(name, data)
         readme = recipe.folder / "README.md"
         if readme.exists():
             sink.write(readme, "documentation/README.md")
@@ -208,92 +179,9 @@ def _post_process(raw: Path, target: Path, recipe: FmuRecipe) -> None:
     partial.replace(target)
 
 
-def complete_model_structure(xml: bytes) -> bytes:
-    """Add ModelStructure/InitialUnknowns: outputs not 'exact' and calculated parameters.
-
-    That is the set FMI 2.0 (section 2.2.8) requires for a co-simulation FMU and
-    ``fmpy validate`` checks; no dependencies attribute means 'depends on all'.
-    """
-    root = ElementTree.fromstring(xml)
-    variables = root.find("ModelVariables").findall("ScalarVariable")
-    unknowns = [
-        index
-        for index, variable in enumerate(variables, start=1)
-        if (variable.get("causality") == "output" and variable.get("initial", "calculated") != "exact")
-        or variable.get("causality") == "calculatedParameter"
-    ]
-    structure = root.find("ModelStructure")
-    for old in structure.findall("InitialUnknowns"):
-        structure.remove(old)
-    if unknowns:
-        initial = ElementTree.SubElement(structure, "InitialUnknowns")
-        for index in unknowns:
-            ElementTree.SubElement(initial, "Unknown", index=str(index))
-    text = ElementTree.tostring(root, encoding="unicode")
-    pretty = minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
-    # minidom keeps the whitespace text nodes of the original; drop the blank lines.
-    return b"\n".join(line for line in pretty.splitlines() if line.strip()) + b"\n"
-
-
-def _dynamic_symbol(binary: bytes, symbol: bytes) -> tuple[int, int] | None:
-    """(file offset, size) of a dynamic symbol's code in a little-endian x86-64 ELF64."""
-    if binary[:4] != b"\x7fELF" or binary[4] != 2 or binary[5] != 1 or struct.unpack_from("<H", binary, 18)[0] != 62:
-        return None
-    shoff, = struct.unpack_from("<Q", binary, 0x28)
-    shentsize, shnum = struct.unpack_from("<HH", binary, 0x3A)
-    sections = [struct.unpack_from("<IIQQQQIIQQ", binary, shoff + i * shentsize) for i in range(shnum)]
-    for _, kind, _, _, offset, size, link, _, _, entsize in sections:
-        if kind != 11:  # SHT_DYNSYM
-            continue
-        strings_offset = sections[link][4]
-        for entry in range(offset, offset + size, entsize or 24):
-            name_offset, _, _, section_index, value, length = struct.unpack_from("<IBBHQQ", binary, entry)
-            end = binary.index(b"\0", strings_offset + name_offset)
-            if binary[strings_offset + name_offset : end] == symbol and 0 < section_index < len(sections):
-                address, file_offset = sections[section_index][3], sections[section_index][4]
-                return value - address + file_offset, length
-    return None
-
-
-def report_step_failures_as_errors(binary: bytes) -> bytes:
-    """Make pythonfmu's fmi2DoStep return fmi2Error, not fmi2Discard, when do_step
-    returns false.
-
-    fmi2Discard tells a master it may retry with a smaller step; our slaves return
-    false only when the step failed for good (a non-finite input, an integrator that
-    cannot meet its tolerance), which FMI calls fmi2Error.  The patch changes the
-    one ``mov $2, %eax`` in fmi2DoStep to ``mov $3, %eax``; a binary where that is not
-    exactly one instruction is returned unchanged.
-    """
-    found = _dynamic_symbol(binary, b"fmi2DoStep")
-    if found is None:
-        return binary
-    start, length = found
-    body = binary[start : start + length]
-    discard = b"\xb8\x02\x00\x00\x00"  # mov $0x2 (fmi2Discard), %eax
-    if body.count(discard) != 1:
-        return binary
-    position = start + body.index(discard)
-    patched = bytearray(binary)
-    patched[position + 1] = 0x03  # fmi2Error
-    return bytes(patched)
-
-
-def disarm_exit_hook(binary: bytes, symbol: bytes = b"finalizePythonInterpreter") -> bytes:
-    """Make pythonfmu's ``finalizePythonInterpreter`` return at once (x86-64 ``ret``).
-
-    pythonfmu 0.7's library holds its interpreter state in a static shared_ptr and
-    also resets that pointer from an ``__attribute__((destructor))`` hook.  The
-    library cannot be unloaded (it has STB_GNU_UNIQUE symbols), so both run at
-    process exit, the hook after the static destructor: a double free that aborts
-    the host ("corrupted double-linked list") in about half of all runs.  The static
-    destructor alone does the clean-up (it still finalizes an interpreter the library
-    started itself, in a native host), so the hook can safely do nothing.  Binaries
-    without the symbol are returned unchanged.
-    """
-    found = _dynamic_symbol(binary, symbol)
-    if found is None:
-        return binary
-    patched = bytearray(binary)
-    patched[found[0]] = 0xC3  # ret
-    return bytes(patched)
+def _write_executable(sink: zipfile.ZipFile, name: str, data: bytes) -> None:
+    """A shared library entry with rwxr-xr-x permissions (as a compiler leaves it)."""
+    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = 0o100755 << 16
+    sink.writestr(info, data)

@@ -4,8 +4,10 @@ from a parameter dataclass, and validation that names the bad variable.
 The build stages this file into each FMU under a name of its own
 (``<prefix>_support``) and ships pythonfmu beside it as ``<prefix>_pythonfmu``, so two
 of our FMUs, or ours and another vendor's pythonfmu FMU, never share a module in one
-interpreter.  While pythonfmu's builder imports the slave script, the private copy
-does not exist yet and the installed pythonfmu is used.
+interpreter (pythonfmu's builder, ``pythonfmu/builder.py``, ships it as
+``resources/pythonfmu/``, which every FMU puts on the one ``sys.path``).  While
+pythonfmu's builder imports the slave script, the private copy does not exist yet
+and the installed pythonfmu is used.
 """
 
 from __future__ import annotations
@@ -188,8 +190,11 @@ STDERR_SWITCH = "TORA_COSIM_FMU_STDERR"
 def report(slave, message: str, status) -> None:
     """Log through the FMI logger and, for warnings and errors, also to stderr.
 
-    pythonfmu forwards log messages only when the host has turned debug logging on;
-    without the stderr copy, ``fmpy simulate`` would show a bare status code.
+    pythonfmu 0.7.0 forwards a slave's log messages only when the host has turned
+    debug logging on (the queue is drained in ``clearLogBuffer``,
+    pythonfmu/pythonfmu-export/src/pythonfmu/PySlaveInstance.cpp); without the
+    stderr copy, ``fmpy simulate`` would show a bare status code.  Listed with the
+    other pythonfmu workarounds in ``fmus/pythonfmu_compat.py``.
     """
     slave.log(f"{slave.instance_name}: {message}", status)
     if status >= Fmi2Status.warning and os.environ.get(STDERR_SWITCH, "1") != "0":
@@ -197,7 +202,10 @@ def report(slave, message: str, status) -> None:
 
 
 def refuse(slave, message: str):
-    """Report an error and raise: pythonfmu turns the exception into fmi2Fatal."""
+    """Report an error and raise: a pythonfmu slave cannot return fmi2Error, and
+    pythonfmu turns every exception into fmi2Fatal (``handle_py_exception`` in
+    pythonfmu/pythonfmu-export/src/pythonfmu/PySlaveInstance.cpp); the loader shim
+    then keeps every further call away from the instance."""
     report(slave, message, Fmi2Status.error)
     raise ValueError(message)
 

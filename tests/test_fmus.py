@@ -107,26 +107,3 @@ def test_x_star_is_reported_as_a_calculated_parameter(built):
     assert result["x_star"][-1] == pytest.approx(Ssgfpt(0.4, 0.6, 0.2).x_star, abs=1e-14)
     default = simulate_fmu(str(built / "SsgfptController.fmu"), stop_time=0.01, output_interval=0.001, output=["x_star"])
     assert default["x_star"][0] == pytest.approx(1.435116, abs=1e-6)
-
-
-@pytest.mark.parametrize("model", MODELS)
-def test_linux_binary_has_exactly_our_two_patches(built, model):
-    """pythonfmu's binary, but a 'ret' at the exit hook and fmi2Error for a failed step."""
-    from pathlib import Path
-
-    import pythonfmu
-
-    from fmus.build import _dynamic_symbol, disarm_exit_hook, report_step_failures_as_errors
-
-    original = (Path(pythonfmu.__file__).parent / "resources/binaries/linux64/libpythonfmu-export.so").read_bytes()
-    with zipfile.ZipFile(built / f"{model}.fmu") as archive:
-        shipped = archive.read(f"binaries/linux64/{model}.so")
-    differences = [i for i, (a, b) in enumerate(zip(original, shipped)) if a != b]
-    assert len(original) == len(shipped) and len(differences) == 2
-    hook, _ = _dynamic_symbol(original, b"finalizePythonInterpreter")
-    step, size = _dynamic_symbol(original, b"fmi2DoStep")
-    assert shipped[hook] == 0xC3
-    other = [i for i in differences if i != hook]
-    assert len(other) == 1 and step <= other[0] < step + size
-    assert original[other[0] - 1 : other[0] + 1] == b"\xb8\x02" and shipped[other[0]] == 0x03
-    assert report_step_failures_as_errors(disarm_exit_hook(shipped)) == shipped  # idempotent

@@ -206,8 +206,8 @@ def test_an_observer_that_stops_inside_a_chunk(system_file, monkeypatch, used):
 
 def plain_pythonfmu(script, out):
     """A plain pythonfmu build, its exit hook disarmed: loaded in this process, the hook
-    would abort about half of all test sessions at exit (see fmus/build.py)."""
-    from fmus.build import disarm_exit_hook
+    would abort about half of all test sessions at exit (see fmus/pythonfmu_compat.py)."""
+    from fmus.pythonfmu_compat import disarm_exit_hook
 
     fmu = pythonfmu_build(script, out)
     patched = fmu.with_suffix(".patched")

@@ -14,6 +14,8 @@ import sys
 from pathlib import Path
 from typing import Callable, Sequence
 
+from fmus.pythonfmu_compat import FmuBuildError
+
 from .. import __version__
 from ..protocol import ALGORITHMS, MasterError, StepFailed
 from .constants import DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME
@@ -185,7 +187,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         return args.handler(args)
-    except MasterError as error:
+    except (MasterError, FmuBuildError) as error:
         if args.debug:
             raise
         print(f"tora-cosim: error: {error}", file=sys.stderr)
