@@ -1,0 +1,180 @@
+"""The pythonfmu FMUs in native (C/C++) hosts, with nothing set in the environment:
+a small C host of the test suite (tests/data/native_host.c) and Ecos' command-line
+program from the ecospy wheel, compared with fmpy and with our master."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+DATA = Path(__file__).resolve().parent / "data"
+MODELS = ["ToraPlant", "SsgfptController"]
+STEPS = 300
+STEP = 0.001
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory) -> Path:
+    """tests/data/native_host.c compiled against fmpy's FMI 2.0 headers."""
+    from fmus.native_build import find_compiler, fmpy_include_dir
+
+    binary = tmp_path_factory.mktemp("host") / "native_host"
+    command = [*find_compiler(None), "-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{fmpy_include_dir()}",
+               str(DATA / "native_host.c"), "-o", str(binary), "-ldl"]
+    completed = subprocess.run(command, capture_output=True, text=True)
+    assert completed.returncode == 0, completed.stderr
+    return binary
+
+
+def unpacked(fmu: Path, folder: Path) -> tuple[Path, str, str, dict[str, int]]:
+    """(shim library, GUID, resource URI, value references by name) of an extracted FMU."""
+    from fmpy import read_model_description
+
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(folder)
+    description = read_model_description(fmu)
+    library = folder / "binaries" / "linux64" / f"{description.coSimulation.modelIdentifier}.so"
+    references = {v.name: v.valueReference for v in description.modelVariables}
+    return library, description.guid, (folder / "resources").as_uri(), references
+
+
+def run_host(host: Path, fmu: Path, folder: Path, sets: dict[str, float], gets: list[str], env=None):
+    library, guid, resources, vr = unpacked(fmu, folder)
+    arguments = [f"{vr[name]}={value!r}" for name, value in sets.items()] + [str(vr[name]) for name in gets]
+    return subprocess.run(
+        [str(host), str(library), guid, resources, str(STEPS), repr(STEP), *arguments],
+        env={} if env is None else env, capture_output=True, text=True, timeout=120,
+    )
+
+
+def fmpy_values(fmu: Path, sets: dict[str, float], gets: list[str]) -> list[float]:
+    """The same run in fmpy (a Python host), values after STEPS steps."""
+    from fmpy import simulate_fmu
+
+    result = simulate_fmu(str(fmu), stop_time=STEPS * STEP, output_interval=STEP, start_values=sets, output=gets)
+    assert len(result) == STEPS + 1
+    return [float(result[name][-1]) for name in gets]
+
+
+CASES = {
+    # The plant under a constant torque; the controller open loop from rest.
+    "ToraPlant": ({"Q1": 1.0}, ["q1", "q2", "q3", "dq1", "ddq3"]),
+    "SsgfptController": ({"Lambda": 5.0}, ["Q1", "qN1", "qN2", "ddq_des", "ddq_deformed"]),
+}
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_c_host_with_an_empty_environment_steps_each_fmu_as_fmpy_does(built, host, tmp_path, model):
+    sets, gets = CASES[model]
+    completed = run_host(host, built / f"{model}.fmu", tmp_path, sets, gets)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    lines = completed.stdout.splitlines()
+    assert lines[0] == "version 2.0 default" and lines[-1] == "done"
+    values = [float(line.split()[1]) for line in lines[1:-1] if not line.startswith("log")]
+    expected = fmpy_values(built / f"{model}.fmu", sets, gets)
+    assert values == expected  # bit for bit (printed with 17 significant digits)
+    assert all(np.isfinite(values)) and any(v != 0.0 for v in values)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_without_libpython_instantiate_returns_null_after_one_clear_message(built, host, tmp_path, model):
+    missing = tmp_path / "no" / "libpython3.so"
+    completed = run_host(host, built / f"{model}.fmu", tmp_path / "fmu", {}, [], env={"TORA_COSIM_LIBPYTHON": str(missing)})
+    assert completed.returncode == 3, completed.stdout + completed.stderr  # a normal exit, no signal
+    logs = [line for line in completed.stdout.splitlines() if line.startswith("log ")]
+    assert len(logs) == 1
+    message = logs[0]
+    assert message.startswith("log 3 ")  # fmi2Error
+    assert str(missing) in message and "TORA_COSIM_LIBPYTHON" in message and "libpython" in message
+    # fmi2DoStep and fmi2FreeInstance on the NULL instance: an error status, no crash.
+    assert "step 3" in completed.stdout.splitlines()
+
+
+def test_the_recorded_libpython_is_the_building_interpreters(built, host, tmp_path):
+    """With the variable unset the shim loads the path the build recorded; naming it
+    explicitly gives the same run."""
+    from fmus.pythonfmu_compat import libpython_path
+
+    recorded = libpython_path()
+    assert recorded and Path(recorded).is_file()
+    sets, gets = CASES["ToraPlant"]
+    plain = run_host(host, built / "ToraPlant.fmu", tmp_path / "a", sets, gets)
+    named = run_host(host, built / "ToraPlant.fmu", tmp_path / "b", sets, gets, env={"TORA_COSIM_LIBPYTHON": recorded})
+    assert plain.returncode == named.returncode == 0 and plain.stdout == named.stdout
+
+
+# -- Ecos' command-line program ---------------------------------------------------------------
+
+
+def ecos_program(folder: Path) -> Path:
+    """The wheel's ecos binary (shipped without the execute bit), copied and made executable."""
+    spec = importlib.util.find_spec("ecospy")  # importing ecospy would need libtbb already
+    source = Path(spec.origin).parent / "binaries" / "ecos"
+    target = folder / "ecos"
+    shutil.copy(source, target)
+    target.chmod(target.stat().st_mode | stat.S_IXUSR)
+    return target
+
+
+def test_the_ecos_program_runs_the_ssp_without_ld_preload_and_agrees_with_our_master(system_file, tmp_path):
+    """Ecos' CSV has 6 decimals (printf %f), so the comparison is to printed precision:
+    every value within half a unit of the sixth decimal of ours.  (Through ecospy's
+    get_real the same run is bit for bit ours, see test_third_party_masters.py.)"""
+    from orchestrator import api
+
+    stop = 0.5
+    program = ecos_program(tmp_path)
+    # libtbb.so.12 from the tbb wheel is the program's own dependency; nothing else is set.
+    env = {"LD_LIBRARY_PATH": str(Path(sys.prefix) / "lib")}
+    completed = subprocess.run(
+        [str(program), "simulate", "--path", str(system_file), "--stepSize", repr(STEP), "--stopTime", repr(stop),
+         "--parameterSet", "jacobi", "--noParallel"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
+    )
+    assert completed.returncode == 0, completed.stdout[-2000:] + completed.stderr[-2000:]
+    with open(tmp_path / "ToraClosedLoop.csv", newline="") as handle:
+        rows = list(csv.reader(handle, skipinitialspace=True))
+    header, body = rows[0], rows[1:]
+    steps = round(stop / STEP)
+    assert [int(row[0]) for row in body] == list(range(steps))  # steps 0 .. N-1
+    ours = api.simulate(system_file, stop_time=stop, algorithm="jacobi", parameter_set="jacobi")
+    columns = {}
+    for index, name in enumerate(header[2:], start=2):
+        instance, variable = name.removesuffix("[REAL]").split("::")
+        column = f"{instance}.{variable}"
+        if column in ours.columns:
+            columns[column] = index
+    assert {"controller.Q1", "plant.q1", "plant.q2", "plant.q3", "plant.ddq1"} <= set(columns)
+    theirs = np.array([[float(row[i]) for i in columns.values()] for row in body])
+    mine = ours[list(columns)].to_numpy()[:steps]
+    assert np.max(np.abs(theirs - mine)) <= 0.5e-6 + 1e-12
+    assert np.max(np.abs(mine[:, list(columns).index("controller.Q1")])) > 1.0  # a run that moves
+
+
+def test_the_variable_is_ignored_in_a_python_host(built, tmp_path):
+    """In a Python host the shim uses the interpreter that is there: a libpython that
+    does not exist changes nothing."""
+    from fmpy import simulate_fmu
+
+    script = (
+        "import sys\nfrom fmpy import simulate_fmu\n"
+        "r = simulate_fmu(sys.argv[1], stop_time=0.01, output_interval=0.001, start_values={'Q1': 1.0}, output=['q1'])\n"
+        "print(repr(float(r['q1'][-1])))\n"
+    )
+    env = dict(os.environ, TORA_COSIM_LIBPYTHON=str(tmp_path / "missing.so"))
+    completed = subprocess.run([sys.executable, "-c", script, str(built / "ToraPlant.fmu")], env=env,
+                               capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 0, completed.stderr
+    here = simulate_fmu(str(built / "ToraPlant.fmu"), stop_time=0.01, output_interval=0.001, start_values={"Q1": 1.0},
+                        output=["q1"])
+    assert float(completed.stdout.strip()) == float(here["q1"][-1]) != 0.0
