@@ -48,8 +48,9 @@ def unpacked(fmu: Path, folder: Path) -> tuple[Path, str, str, dict[str, int]]:
     return library, description.guid, (folder / "resources").as_uri(), references
 
 
-def run_host(host: Path, fmu: Path, folder: Path, sets: dict[str, float], gets: list[str], env=None):
+def run_host(host: Path, fmu: Path, folder: Path, sets: dict[str, float], gets: list[str], env=None, uri=None):
     library, guid, resources, vr = unpacked(fmu, folder)
+    resources = resources if uri is None else uri(folder / "resources")
     arguments = [f"{vr[name]}={value!r}" for name, value in sets.items()] + [str(vr[name]) for name in gets]
     return subprocess.run(
         [str(host), str(library), guid, resources, str(STEPS), repr(STEP), *arguments],
@@ -96,6 +97,8 @@ def test_without_libpython_instantiate_returns_null_after_one_clear_message(buil
     message = logs[0]
     assert message.startswith("log 3 ")  # fmi2Error
     assert str(missing) in message and "TORA_COSIM_LIBPYTHON" in message and "libpython" in message
+    # Answered without loading anything, before instantiation.
+    assert completed.stdout.splitlines()[0] == "version 2.0 default"
     # fmi2DoStep and fmi2FreeInstance on the NULL instance: an error status, no crash.
     assert "step 3" in completed.stdout.splitlines()
 
@@ -111,6 +114,54 @@ def test_the_recorded_libpython_is_the_building_interpreters(built, host, tmp_pa
     plain = run_host(host, built / "ToraPlant.fmu", tmp_path / "a", sets, gets)
     named = run_host(host, built / "ToraPlant.fmu", tmp_path / "b", sets, gets, env={"TORA_COSIM_LIBPYTHON": recorded})
     assert plain.returncode == named.returncode == 0 and plain.stdout == named.stdout
+
+
+@pytest.mark.parametrize("form", ["file:///", "file:/", "file://localhost/"])
+def test_the_resource_location_may_take_any_file_uri_form_and_escapes(built, host, tmp_path, form):
+    """pythonfmu itself strips only a literal 'file://' and decodes only %20; the shim
+    hands it the decoded path, so '#' (%23) and the other URI forms work too."""
+    sets, gets = CASES["ToraPlant"]
+    folder = tmp_path / "a folder #1"
+    completed = run_host(host, built / "ToraPlant.fmu", folder, sets, gets,
+                         uri=lambda path: form + path.as_uri().removeprefix("file:///"))
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert "%23" in completed.args[3] and "%20" in completed.args[3]
+    values = [float(line.split()[1]) for line in completed.stdout.splitlines()[1:-1] if not line.startswith("log")]
+    assert values == fmpy_values(built / "ToraPlant.fmu", sets, gets)
+
+
+def test_a_folder_that_is_not_the_fmus_resources_gives_null_and_one_message(built, host, tmp_path):
+    (tmp_path / "elsewhere").mkdir()
+    completed = run_host(host, built / "ToraPlant.fmu", tmp_path / "fmu", {}, [],
+                         uri=lambda path: (tmp_path / "elsewhere").as_uri())
+    assert completed.returncode == 3, completed.stdout + completed.stderr
+    logs = [line for line in completed.stdout.splitlines() if line.startswith("log ")]
+    assert len(logs) == 1 and "not this FMU's resources folder" in logs[0] and "elsewhere" in logs[0]
+
+
+def test_pythonfmus_own_library_cannot_load_in_a_native_host(built, host, tmp_path):
+    """The defect the shim is for: not linked to libpython, so without Python in the
+    process its CPython symbols are undefined."""
+    library, guid, resources, _ = unpacked(built / "ToraPlant.fmu", tmp_path)
+    real = library.with_name("ToraPlant_pythonfmu.so")
+    completed = subprocess.run([str(host), str(real), guid, resources, "1", "0.001"], env={}, capture_output=True,
+                               text=True, timeout=60)
+    assert completed.returncode == 2 and "undefined symbol: _Py" in completed.stderr, completed.stderr
+
+
+def test_pythonfmus_own_library_crashes_on_a_resource_uri_with_an_escape(built, host, tmp_path):
+    """With libpython preloaded (the old recipe) it loads, but a '%23' in the URI makes
+    a folder that does not exist, and the host dies of a signal; through the shim
+    the same URI works (test_the_resource_location_may_take_any_file_uri_form_and_escapes)."""
+    from fmus.pythonfmu_compat import libpython_path
+
+    folder = tmp_path / "a folder #1"
+    library, guid, resources, _ = unpacked(built / "ToraPlant.fmu", folder)
+    assert "%23" in resources
+    real = library.with_name("ToraPlant_pythonfmu.so")
+    completed = subprocess.run([str(host), str(real), guid, resources, "1", "0.001"],
+                               env={"LD_PRELOAD": libpython_path()}, capture_output=True, text=True, timeout=60)
+    assert completed.returncode < 0, completed.stdout + completed.stderr
 
 
 # -- Ecos' command-line program ---------------------------------------------------------------

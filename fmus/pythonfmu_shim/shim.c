@@ -30,18 +30,24 @@
  *     PySlaveInstance.hpp): later calls use released objects (after a refused
  *     parameter the instance even steps on with fmi2OK) and fmi2FreeInstance
  *     releases them a second time;
- *   - hands pythonfmu a resource location it can read: pythonfmu only strips a
- *     literal "file://" and decodes only "%20" (PySlaveInstance.cpp,
- *     CppfmuInstantiateSlave), so "file:/path" or other %-escapes break it.
+ *   - hands pythonfmu a resource location it can read, and refuses one that is not
+ *     this FMU's resources folder with a message: pythonfmu only strips a literal
+ *     "file://" and decodes only "%20" (PySlaveInstance.cpp,
+ *     CppfmuInstantiateSlave), and a folder without its slavemodule.txt crashes
+ *     the host (a segmentation fault on the constructor's error path, observed in
+ *     tests/test_native_hosts.py), so "file:/path", "file://localhost/path", a
+ *     "%23" or a wrong folder would each crash it.
  * Calls before a successful fmi2Instantiate return fmi2Error (fmi2GetVersion and
  * fmi2GetTypesPlatform answer without loading anything).
  */
 #define _GNU_SOURCE
+#include <ctype.h>
 #include <dlfcn.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -199,30 +205,32 @@ static int forget(fmi2Component c)
     return found;
 }
 
-/* "file://<path>" with every %XX decoded, for a file URI (NULL otherwise; free it). */
-static char *readable_location(const char *uri)
+/* The folder a file URI (any of its forms, %XX decoded) or a plain path names;
+ * NULL for anything else.  Free it. */
+static char *resource_folder(const char *uri)
 {
     const char *path;
     char *out;
     size_t j = 0;
-    if (uri == NULL || strncmp(uri, "file:", 5) != 0)
+    if (uri == NULL)
         return NULL;
     if (strncmp(uri, "file://localhost/", 17) == 0)
         path = uri + 16;
     else if (strncmp(uri, "file:///", 8) == 0)
         path = uri + 7;
-    else if (uri[5] == '/' && uri[6] != '/')
+    else if (strncmp(uri, "file:/", 6) == 0 && uri[6] != '/')
         path = uri + 5;
+    else if (uri[0] == '/')
+        return strdup(uri); /* not a URI, but some hosts pass the path itself */
     else
         return NULL;
-    out = malloc(strlen(path) + 8);
+    out = malloc(strlen(path) + 1);
     if (out == NULL)
         return NULL;
-    memcpy(out, "file://", 7);
-    j = 7;
     for (size_t i = 0; path[i] != '\0'; i++) {
         unsigned int byte;
-        if (path[i] == '%' && sscanf(path + i + 1, "%2x", &byte) == 1 && path[i + 1] && path[i + 2]) {
+        if (path[i] == '%' && isxdigit((unsigned char)path[i + 1]) && isxdigit((unsigned char)path[i + 2]) &&
+            sscanf(path + i + 1, "%2x", &byte) == 1) {
             out[j++] = (char)byte;
             i += 2;
         } else {
@@ -231,6 +239,36 @@ static char *readable_location(const char *uri)
     }
     out[j] = '\0';
     return out;
+}
+
+/* "file://<folder>" for pythonfmu, or NULL and a message if the folder is not usable. */
+static char *pythonfmu_location(const char *uri, char *problem, size_t size)
+{
+    char *folder = resource_folder(uri);
+    char *location, *marker;
+    if (folder == NULL) {
+        snprintf(problem, size, "fmuResourceLocation %s is not a file URI of the FMU's resources folder",
+                 uri ? uri : "(none)");
+        return NULL;
+    }
+    marker = malloc(strlen(folder) + sizeof "/slavemodule.txt");
+    location = malloc(strlen(folder) + sizeof "file://");
+    if (marker == NULL || location == NULL) {
+        snprintf(problem, size, "out of memory");
+        free(folder), free(marker), free(location);
+        return NULL;
+    }
+    sprintf(marker, "%s/slavemodule.txt", folder);
+    sprintf(location, "file://%s", folder);
+    if (access(marker, R_OK) != 0) {
+        snprintf(problem, size, "fmuResourceLocation %s: %s is not this FMU's resources folder (no slavemodule.txt)",
+                 uri, folder);
+        free(location);
+        location = NULL;
+    }
+    free(folder);
+    free(marker);
+    return location;
 }
 
 #define GUARD(c)                                                                            \
@@ -259,9 +297,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         report(functions, instanceName, problem);
         return NULL;
     }
-    location = readable_location(fmuResourceLocation);
-    c = real_Instantiate(instanceName, fmuType, fmuGUID, location ? location : fmuResourceLocation,
-                         functions, visible, loggingOn);
+    location = pythonfmu_location(fmuResourceLocation, problem, sizeof problem);
+    if (location == NULL) {
+        report(functions, instanceName, problem);
+        return NULL;
+    }
+    c = real_Instantiate(instanceName, fmuType, fmuGUID, location, functions, visible, loggingOn);
     free(location);
     return c;
 }
