@@ -46,3 +46,20 @@ def built(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def system_file(built) -> Path:
     return built / "ToraClosedLoop.ssp"
+
+
+@pytest.fixture(scope="session")
+def native_host(tmp_path_factory) -> Path:
+    """tests/data/native_host.c, a minimal native FMI 2.0 host, compiled against fmpy's
+    FMI 2.0 headers (a failing compile fails the tests that need it)."""
+    import subprocess
+
+    from fmus.native_build import find_compiler, fmpy_include_dir
+
+    binary = tmp_path_factory.mktemp("host") / "native_host"
+    source = Path(__file__).resolve().parent / "data" / "native_host.c"
+    command = [*find_compiler(None), "-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{fmpy_include_dir()}",
+               str(source), "-o", str(binary), "-ldl"]
+    completed = subprocess.run(command, capture_output=True, text=True)
+    assert completed.returncode == 0, completed.stderr
+    return binary

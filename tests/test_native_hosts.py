@@ -24,16 +24,8 @@ STEP = 0.001
 
 
 @pytest.fixture(scope="module")
-def host(tmp_path_factory) -> Path:
-    """tests/data/native_host.c compiled against fmpy's FMI 2.0 headers."""
-    from fmus.native_build import find_compiler, fmpy_include_dir
-
-    binary = tmp_path_factory.mktemp("host") / "native_host"
-    command = [*find_compiler(None), "-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{fmpy_include_dir()}",
-               str(DATA / "native_host.c"), "-o", str(binary), "-ldl"]
-    completed = subprocess.run(command, capture_output=True, text=True)
-    assert completed.returncode == 0, completed.stderr
-    return binary
+def host(native_host) -> Path:
+    return native_host
 
 
 def unpacked(fmu: Path, folder: Path) -> tuple[Path, str, str, dict[str, int]]:

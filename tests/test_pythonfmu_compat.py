@@ -203,3 +203,24 @@ def test_after_fmi2fatal_pythonfmu_answers_calls_and_the_shim_does_not(faulty):
     objects, still answers fmi2OK; the shim answers fmi2Fatal and the free is skipped."""
     assert calls(faulty["plain"], 2) == (500, 4, 0)
     assert calls(faulty["shim"], 2) == (500, 4, 4)
+
+
+def test_a_python_without_shared_libpython_records_none_and_the_shim_says_so(native_host, built, tmp_path, monkeypatch):
+    """A statically linked Python: the build warns, and in a native host the shim's one
+    message asks for the variable instead of loading something else."""
+    real_config = compat.sysconfig.get_config_var
+    monkeypatch.setattr(compat.sysconfig, "get_config_var",
+                        lambda name: 0 if name == "Py_ENABLE_SHARED" else real_config(name))
+    assert compat.libpython_path() == ""
+    with pytest.warns(UserWarning, match="no shared libpython"):
+        shim = compat.loader_shim("ToraPlant")
+    folder = tmp_path / "fmu"
+    with zipfile.ZipFile(built / "ToraPlant.fmu") as archive:
+        archive.extractall(folder)
+    (folder / "binaries/linux64/ToraPlant.so").write_bytes(shim)
+    completed = subprocess.run([str(native_host), str(folder / "binaries/linux64/ToraPlant.so"), "guid",
+                                (folder / "resources").as_uri(), "1", "0.001"], env={}, capture_output=True,
+                               text=True, timeout=60)
+    assert completed.returncode == 3, completed.stdout + completed.stderr
+    logs = [line for line in completed.stdout.splitlines() if line.startswith("log ")]
+    assert len(logs) == 1 and "set TORA_COSIM_LIBPYTHON" in logs[0] and "none to record" in logs[0]

@@ -114,6 +114,13 @@ static int load_runtime(char *problem, size_t size)
             chosen = SHIM_LIBPYTHON;
             origin = "recorded at build time";
         }
+        if (chosen[0] == '\0') {
+            snprintf(problem, size,
+                     "this FMU runs Python inside and the process has none: set %s to the path of a shared "
+                     "libpython (the building Python had none to record)",
+                     LIBPYTHON_VARIABLE);
+            return 0;
+        }
         if (dlopen(chosen, RTLD_NOW | RTLD_GLOBAL) == NULL) {
             snprintf(problem, size,
                      "this FMU runs Python inside and cannot load libpython %s (%s): %s; set %s to the "
