@@ -5,6 +5,7 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -36,3 +37,18 @@ def pythonfmu_build(
     fmus = [p for p in out.glob("*.fmu")]
     assert len(fmus) == 1, fmus
     return fmus[0]
+
+
+def plain_pythonfmu(script: Path, out: Path) -> Path:
+    """A plain pythonfmu build, its exit hook disarmed: loaded in a process, the hook
+    aborts about half of all processes at exit (see fmus/pythonfmu_compat.py)."""
+    from fmus.pythonfmu_compat import disarm_exit_hook
+
+    fmu = pythonfmu_build(script, out)
+    patched = fmu.with_suffix(".patched")
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(patched, "w", zipfile.ZIP_DEFLATED) as sink:
+        for item in source.infolist():
+            data = source.read(item)
+            sink.writestr(item, disarm_exit_hook(data) if item.filename.endswith(".so") else data)
+    patched.replace(fmu)
+    return fmu

@@ -169,6 +169,7 @@ def ecos_program(folder: Path) -> Path:
     return target
 
 
+@pytest.mark.third_party
 def test_the_ecos_program_runs_the_ssp_without_ld_preload_and_agrees_with_our_master(system_file, tmp_path):
     """Ecos' CSV has 6 decimals (printf %f), so the comparison is to printed precision:
     every value within half a unit of the sixth decimal of ours.  (Through ecospy's

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pytest
 from fmpy.validation import validate_fmu
-from helpers import DATA, pythonfmu_build
 
 from fmus import pythonfmu_compat as compat
 from fmus.build import RECIPES
+from tests.helpers import DATA, pythonfmu_build
 
 MODELS = ("ToraPlant", "SsgfptController")
 ROOT = Path(__file__).resolve().parents[1]
@@ -91,7 +91,7 @@ def test_initial_unknowns_are_what_plain_pythonfmu_leaves_out(built, tmp_path):
 
 def one_line_build(tmp_path: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
     completed = subprocess.run(
-        [sys.executable, "-m", "orchestrator.cli", "build", "--out", str(tmp_path / "out")],
+        [sys.executable, "-m", "orchestrator.tora.cli", "build", "--out", str(tmp_path / "out")],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=300,
     )
     assert completed.returncode == 2, completed.stdout + completed.stderr

@@ -17,7 +17,7 @@ from orchestrator.fmu_slave import FmuRefused, FmuSlave
 from orchestrator.master import Execution, StepFailed
 from orchestrator.ssp import ComponentSpec, SystemSpec, write_ssp
 from orchestrator.tora.cli import main
-from tests.helpers import DATA, pythonfmu_build
+from tests.helpers import DATA, plain_pythonfmu
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
@@ -225,7 +225,7 @@ def test_debug_shows_the_traceback(system_file, tmp_path):
 @pytest.fixture(scope="module")
 def faulty_system(tmp_path_factory):
     out = tmp_path_factory.mktemp("faulty")
-    fmu = pythonfmu_build(DATA / "faulty_slave.py", out / "fmu")
+    fmu = plain_pythonfmu(DATA / "faulty_slave.py", out / "fmu")  # exit hook disarmed: no abort at exit
     return write_ssp(out / "Faulty.ssp", SystemSpec("Faulty", [ComponentSpec("faulty", fmu)], [], step_size=0.01))
 
 

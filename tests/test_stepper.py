@@ -5,7 +5,6 @@ same checkpoints, and a silent fallback without a compiler."""
 from __future__ import annotations
 
 import logging
-import zipfile
 
 import numpy as np
 import pytest
@@ -14,7 +13,7 @@ from orchestrator import api, session, stepper
 from orchestrator.fmu_slave import FmuSlave
 from orchestrator.master import Connection, Execution, MasterError, StepFailed
 from orchestrator.observers import Recorder
-from tests.helpers import DATA, pythonfmu_build
+from tests.helpers import DATA, plain_pythonfmu
 
 pytestmark = pytest.mark.skipif(stepper.library() is None, reason="no C compiler: the kernel cannot be built")
 
@@ -202,21 +201,6 @@ def test_an_observer_that_stops_inside_a_chunk(system_file, monkeypatch, used):
 
 
 # -- Integer and Boolean exchange, gathered inputs ---------------------------------------------------
-
-
-def plain_pythonfmu(script, out):
-    """A plain pythonfmu build, its exit hook disarmed: loaded in this process, the hook
-    would abort about half of all test sessions at exit (see fmus/pythonfmu_compat.py)."""
-    from fmus.pythonfmu_compat import disarm_exit_hook
-
-    fmu = pythonfmu_build(script, out)
-    patched = fmu.with_suffix(".patched")
-    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(patched, "w", zipfile.ZIP_DEFLATED) as sink:
-        for item in source.infolist():
-            data = source.read(item)
-            sink.writestr(item, disarm_exit_hook(data) if item.filename.endswith(".so") else data)
-    patched.replace(fmu)
-    return fmu
 
 
 @pytest.fixture(scope="module")

@@ -9,17 +9,17 @@ from xml.etree import ElementTree
 
 import pytest
 from fmpy import read_model_description
-from toraplant_physics import INPUT_SIGNALS, OUTPUT_SIGNALS, PlantParameters
 
 from controller.parameters import ControllerParameters
 from fmus.units import BASE_UNITS, UnitError, add_units, unit_definitions
+from tests.plant import PlantParameters, physics
 
 #: Units written out here from the Python tables (not through fmus/units.py).
 EXPECTED = {
     "ToraPlant": {
         **{f.name: f.metadata["unit"] for f in dataclasses.fields(PlantParameters)},
-        **{name: unit for name, _, unit, _ in INPUT_SIGNALS},
-        **{name: unit for name, _, unit in OUTPUT_SIGNALS},
+        **{name: unit for name, _, unit, _ in physics.INPUT_SIGNALS},
+        **{name: unit for name, _, unit in physics.OUTPUT_SIGNALS},
     },
     "SsgfptController": {
         **{f.name: f.metadata["unit"] for f in dataclasses.fields(ControllerParameters)},
