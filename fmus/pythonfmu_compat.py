@@ -275,7 +275,7 @@ def loader_shim(model_identifier: str, cc: str | None = None) -> bytes:
     failed fmi2DoStep as fmi2Error (cppfmu/fmi_functions.cpp returns fmi2Discard,
     which invites a retry) and keeps calls away from an instance after fmi2Fatal.
     """
-    from .native_build import NativeBuildError, find_compiler, fmpy_include_dir
+    from .native_build import CompilerNotFound, NativeBuildError, find_compiler, fmpy_include_dir
 
     libpython = libpython_path()
     if not libpython:
@@ -287,8 +287,14 @@ def loader_shim(model_identifier: str, cc: str | None = None) -> bytes:
     try:
         compiler = find_compiler(cc)
         include = fmpy_include_dir()
+    except CompilerNotFound:
+        wanted = cc if cc is not None else os.environ.get("CC") or "cc"
+        raise ShimBuildError(
+            f"{model_identifier}.fmu needs a C compiler for its loader shim: {wanted!r} not found "
+            "(install gcc, or set CC)"
+        ) from None
     except NativeBuildError as error:
-        raise ShimBuildError(f"{model_identifier}.fmu needs a C compiler for its loader shim: {error}") from None
+        raise ShimBuildError(f"{model_identifier}.fmu: {error}") from None
     with tempfile.TemporaryDirectory(prefix="tora-shim-") as tmp:
         binary = Path(tmp) / f"{model_identifier}.so"
         command = [
