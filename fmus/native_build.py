@@ -39,6 +39,8 @@ from types import ModuleType
 from typing import Callable
 from xml.etree import ElementTree
 
+from .units import add_units
+
 __all__ = [
     "CompilerNotFound",
     "MODEL_IDENTIFIER",
@@ -148,13 +150,16 @@ def model_variables(physics: ModuleType | None = None) -> list[dict]:
                 causality="parameter",
                 variability=f.metadata["variability"],
                 description=describe(f.metadata["description"], f.metadata["unit"]),
+                unit=f.metadata["unit"],
                 start=float(getattr(defaults, f.name)),
             )
         )
     for name, text, unit, start in physics.INPUT_SIGNALS:
-        variables.append(dict(name=name, causality="input", variability=None, description=describe(text, unit), start=float(start)))
+        variables.append(dict(name=name, causality="input", variability=None, description=describe(text, unit),
+                              unit=unit, start=float(start)))
     for name, text, unit in physics.OUTPUT_SIGNALS:
-        variables.append(dict(name=name, causality="output", variability=None, description=describe(text, unit), start=None))
+        variables.append(dict(name=name, causality="output", variability=None, description=describe(text, unit),
+                              unit=unit, start=None))
     return variables
 
 
@@ -293,7 +298,8 @@ def model_description(variables: list[dict], guid: str, fmu: NativeFmu | None = 
                 ElementTree.SubElement(parent, "Unknown", index=str(index))
     ElementTree.indent(root, space="  ")
     text = ElementTree.tostring(root, encoding="unicode")
-    return ('<?xml version="1.0" encoding="UTF-8"?>\n' + text + "\n").encode("utf-8")
+    xml = ('<?xml version="1.0" encoding="UTF-8"?>\n' + text + "\n").encode("utf-8")
+    return add_units(xml, {v["name"]: v.get("unit", "") for v in variables})
 
 
 def fmpy_include_dir() -> Path:

@@ -96,6 +96,7 @@ def model_variables() -> list[dict]:
                 "causality": "parameter",
                 "variability": f.metadata["variability"],
                 "description": describe(f.metadata["description"], f.metadata["unit"]),
+                "unit": f.metadata["unit"],
                 "start": getattr(defaults, f.name),
             }
         )
@@ -110,6 +111,7 @@ def model_variables() -> list[dict]:
                     "causality": causality,
                     "variability": variability,
                     "description": describe(text, unit),
+                    "unit": unit,
                     "start": start if causality == "input" else None,
                     "value": start,
                 }

@@ -43,8 +43,9 @@ import sysconfig
 import tempfile
 import warnings
 from pathlib import Path, PurePosixPath
-from xml.dom import minidom
 from xml.etree import ElementTree
+
+from .units import pretty_xml
 
 __all__ = [
     "ENTRY_SCRIPT",
@@ -190,13 +191,6 @@ def complete_model_structure(xml: bytes) -> bytes:
         for index in unknowns:
             ElementTree.SubElement(initial, "Unknown", index=str(index))
     return pretty_xml(root)
-
-
-def pretty_xml(root: ElementTree.Element) -> bytes:
-    """The document indented, without the blank lines minidom keeps from the original."""
-    text = ElementTree.tostring(root, encoding="unicode")
-    pretty = minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
-    return b"\n".join(line for line in pretty.splitlines() if line.strip()) + b"\n"
 
 
 def dynamic_symbol(binary: bytes, symbol: bytes) -> tuple[int, int] | None:

@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import dataclasses
 from types import ModuleType
+from xml.dom import minidom
 from xml.etree import ElementTree
 
-from .pythonfmu_compat import pretty_xml
-
-__all__ = ["BASE_UNITS", "add_units", "unit_definitions", "units_of_slave_module"]
+__all__ = ["BASE_UNITS", "add_units", "pretty_xml", "unit_definitions", "units_of_slave_module"]
 
 #: FMI unit name -> SI base-unit exponents (FMI 2.0 section 2.2.2, BaseUnit).
 BASE_UNITS: dict[str, dict[str, int]] = {
@@ -34,6 +33,13 @@ BASE_UNITS: dict[str, dict[str, int]] = {
     "s2/rad": {"s": 2, "rad": -1},
     "s2/m": {"s": 2, "m": -1},
 }
+
+
+def pretty_xml(root: ElementTree.Element) -> bytes:
+    """The document indented, without the blank lines minidom keeps from the original."""
+    text = ElementTree.tostring(root, encoding="unicode")
+    pretty = minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+    return b"\n".join(line for line in pretty.splitlines() if line.strip()) + b"\n"
 
 
 class UnitError(ValueError):

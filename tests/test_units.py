@@ -1,5 +1,5 @@
-"""FMI 2.0 units in the pythonfmu FMUs: UnitDefinitions and each Real's unit attribute,
-from the Python definitions, descriptions unchanged."""
+"""FMI 2.0 units in the FMUs (pythonfmu and native): UnitDefinitions and each Real's
+unit attribute, from the Python definitions, descriptions unchanged."""
 
 from __future__ import annotations
 
@@ -30,9 +30,14 @@ EXPECTED = {
 }
 
 
-@pytest.mark.parametrize("model", EXPECTED)
-def test_every_real_with_a_unit_in_the_python_definitions_carries_it(built, model):
-    description = read_model_description(str(built / f"{model}.fmu"))
+#: Each native FMU declares the units of its pythonfmu twin.
+TWINS = {"ToraPlantNative": "ToraPlant", "SsgfptControllerNative": "SsgfptController"}
+
+
+@pytest.mark.parametrize("fmu", [*EXPECTED, *TWINS])
+def test_every_real_with_a_unit_in_the_python_definitions_carries_it(built, fmu):
+    model = TWINS.get(fmu, fmu)
+    description = read_model_description(str(built / f"{fmu}.fmu"))
     reals = {v.name: v for v in description.modelVariables if v.type == "Real"}
     expected = {name: unit for name, unit in EXPECTED[model].items() if unit and name in reals}
     assert {name: v.unit for name, v in reals.items() if v.unit} == expected
