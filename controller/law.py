@@ -14,7 +14,7 @@ from .schedule import RotarySchedule
 from .ssgfpt import Ssgfpt
 from .tracking import SinusoidalMotion, desired_acceleration
 
-__all__ = ["ControlLaw", "CycleResult", "InputError"]
+__all__ = ["ControlLaw", "CycleResult", "InputError", "check_finite", "limit_torque"]
 
 
 class InputError(ValueError):
@@ -87,8 +87,7 @@ class ControlLaw:
 
     def cycle(self, t: float, q: tuple, dq: tuple, ddq: tuple, out: CycleResult) -> CycleResult:
         """Run cycle k at t = t_k with the measurements at t_k; fill and return ``out``."""
-        if not math.isfinite(sum(q) + sum(dq) + (0.0 if self.params.acc_from_velocity else sum(ddq))):
-            self._reject_non_finite(t, q, dq, () if self.params.acc_from_velocity else ddq)
+        check_finite(t, q, dq, () if self.params.acc_from_velocity else ddq)
         p = self.params
         axis, time_in_slot = self.schedule.locate(t)
         j = axis - 1
@@ -117,14 +116,8 @@ class ControlLaw:
             r = ddq_des
         history.append(r)
 
-        torque = self.model.torque(axis, q[0], dq[0], r)
-        limit = p.Q1_max
-        saturated = not (-limit <= torque <= limit)
-        if saturated:
-            if math.isnan(torque):
-                raise InputError(f"torque is not a number at t = {t!r} (axis {axis}, q1 = {q[0]!r})")
-            torque = math.copysign(limit, torque)
-            self.saturation_count += 1
+        torque, saturated = limit_torque(self.model.torque(axis, q[0], dq[0], r), p.Q1_max, t, axis, q[0])
+        self.saturation_count += saturated
 
         out.Q1 = torque
         out.active_axis = axis
@@ -151,10 +144,22 @@ class ControlLaw:
         self._previous_dq = tuple(snapshot["previous_dq"])
         self.saturation_count = snapshot["saturation_count"]
 
-    @staticmethod
-    def _reject_non_finite(t: float, q: tuple, dq: tuple, ddq: tuple) -> None:
-        """Name the first non-finite measurement (ddq is empty when it is not used)."""
-        for name, value in zip(INPUT_NAMES, (*q, *dq, *ddq)):
-            if not math.isfinite(value):
-                raise InputError(f"input {name} = {value!r} is not finite at t = {t!r}")
-        raise InputError(f"inputs overflow at t = {t!r}")
+
+def check_finite(t: float, q: tuple, dq: tuple, ddq: tuple) -> None:
+    """Raise InputError naming the first non-finite measurement (``ddq`` is empty when
+    the law does not use it)."""
+    if math.isfinite(sum(q) + sum(dq) + sum(ddq)):
+        return
+    for name, value in zip(INPUT_NAMES, (*q, *dq, *ddq)):
+        if not math.isfinite(value):
+            raise InputError(f"input {name} = {value!r} is not finite at t = {t!r}")
+    raise InputError(f"inputs overflow at t = {t!r}")
+
+
+def limit_torque(torque: float, limit: float, t: float, axis: int, q1: float) -> tuple[float, bool]:
+    """(torque limited to ±limit, whether it was limited); a NaN torque raises InputError."""
+    if -limit <= torque <= limit:
+        return torque, False
+    if math.isnan(torque):
+        raise InputError(f"torque is not a number at t = {t!r} (axis {axis}, q1 = {q1!r})")
+    return math.copysign(limit, torque), True

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field, fields
 
 from .ssgfpt import Ssgfpt
 
-__all__ = ["ControllerParameters", "ParameterError", "TUNABLE"]
+__all__ = ["CompromiseParameters", "ControllerParameters", "ParameterError", "TUNABLE"]
 
 #: Parameters that may change during a run (FMI variability "tunable").
 TUNABLE = "tunable"
@@ -24,6 +24,25 @@ class ParameterError(ValueError):
 
 def _param(default, description: str, unit: str = "", variability: str = FIXED):
     return field(default=default, metadata={"description": description, "unit": unit, "variability": variability})
+
+
+def non_finite_problems(params) -> list[str]:
+    """'name = value: must be finite' for every Real field that is not."""
+    return [
+        f"{f.name} = {getattr(params, f.name)!r}: must be finite"
+        for f in fields(params)
+        if f.type == "float" and not math.isfinite(getattr(params, f.name))
+    ]
+
+
+class Validated:
+    """validate() for a parameter dataclass with a problems() method."""
+
+    def validate(self) -> None:
+        """Raise ParameterError naming the first bad value (all of them in the message)."""
+        found = self.problems()
+        if found:
+            raise ParameterError("; ".join(found))
 
 
 def ssgfpt_problems(Kc: float, Dc: float, Jc: float) -> list[str]:
@@ -40,7 +59,7 @@ def ssgfpt_problems(Kc: float, Dc: float, Jc: float) -> list[str]:
 
 
 @dataclass
-class ControllerParameters:
+class ControllerParameters(Validated):
     """Defaults: the paper's Table 2 and the default scenario of docs/design.md section 5."""
 
     Lambda: float = _param(4.0, "time constant of tracking, eq. (8)", "1/s", TUNABLE)
@@ -88,10 +107,7 @@ class ControllerParameters:
             if not ok:
                 found.append(f"{name} = {getattr(self, name)!r}: must be {allowed}")
 
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.type == "float" and not math.isfinite(value):
-                found.append(f"{f.name} = {value!r}: must be finite")
+        found.extend(non_finite_problems(self))
         if found:
             return found
         for name in ("Lambda", "Kc", "Dc", "Jc", "slot1", "slot2", "slot3", "M_a", "L_a", "m_a", "Theta_a", "Q1_max"):
@@ -104,8 +120,71 @@ class ControllerParameters:
             found.extend(ssgfpt_problems(self.Kc, self.Dc, self.Jc))
         return found
 
-    def validate(self) -> None:
-        """Raise ParameterError naming the first bad value (all of them in the message)."""
-        found = self.problems()
+
+def _shared(name: str, description: str | None = None):
+    """A field of ControllerParameters (default, unit, variability), optionally re-described."""
+    source = ControllerParameters.__dataclass_fields__[name]
+    metadata = dict(source.metadata)
+    if description is not None:
+        metadata["description"] = description
+    return field(default=source.default, metadata=metadata)
+
+
+@dataclass
+class CompromiseParameters(Validated):
+    """The compromise controller's parameters: the weights of its cost, and what it
+    shares with the time-sharing controller (same names, defaults and units)."""
+
+    w1: float = _param(1.0, "weight of the squared q1 error in the compromise cost", "1/rad2", TUNABLE)
+    w2: float = _param(1.0, "weight of the squared q2 error in the compromise cost", "1/rad2", TUNABLE)
+    w3: float = _param(1.0, "weight of the squared q3 error in the compromise cost", "1/m2", TUNABLE)
+    Lambda: float = _shared("Lambda")
+    Kc: float = _shared("Kc")
+    Dc: float = _shared("Dc")
+    Jc: float = _shared("Jc")
+    Ac1: float = _shared("Ac1", "adaptive gain A_c for the q1 target's acceleration")
+    tau_na: float = _shared("tau_na", "window of inactive adaptivity after the start")
+    adaptive: bool = _shared("adaptive")
+    M_a: float = _shared("M_a")
+    L_a: float = _shared("L_a")
+    m_a: float = _shared("m_a")
+    Theta_a: float = _shared("Theta_a", "approximate dial inertia (cancels out of the target and eq. (5))")
+    g_a: float = _shared("g_a")
+    response_delay: int = _shared("response_delay")
+    Q1_max: float = _shared("Q1_max")
+    qN1_offset: float = _shared("qN1_offset")
+    qN1_amp: float = _shared("qN1_amp")
+    qN1_omega: float = _shared("qN1_omega")
+    qN1_phase: float = _shared("qN1_phase")
+    qN2_offset: float = _shared("qN2_offset")
+    qN2_amp: float = _shared("qN2_amp")
+    qN2_omega: float = _shared("qN2_omega")
+    qN2_phase: float = _shared("qN2_phase")
+    qN3_offset: float = _shared("qN3_offset")
+    qN3_amp: float = _shared("qN3_amp")
+    qN3_omega: float = _shared("qN3_omega")
+    qN3_phase: float = _shared("qN3_phase")
+
+    def problems(self) -> list[str]:
+        """Every out-of-range value, each as 'name = value: allowed range'."""
+        found = non_finite_problems(self)
         if found:
-            raise ParameterError("; ".join(found))
+            return found
+
+        def check(name: str, ok: bool, allowed: str) -> None:
+            if not ok:
+                found.append(f"{name} = {getattr(self, name)!r}: must be {allowed}")
+
+        for name in ("w1", "w2", "w3", "tau_na"):
+            check(name, getattr(self, name) >= 0.0, ">= 0")
+        if self.w1 >= 0.0 and self.w2 >= 0.0 and not self.w1 + self.w2 > 0.0:
+            found.append(
+                f"w1, w2 = {self.w1!r}, {self.w2!r}: w1 + w2 must be > 0 (q3 depends on q1 through sin q1 only, "
+                "so w3 alone does not fix the target)"
+            )
+        for name in ("Lambda", "Kc", "Dc", "Jc", "M_a", "L_a", "m_a", "Theta_a", "Q1_max"):
+            check(name, getattr(self, name) > 0.0, "> 0")
+        check("response_delay", 0 <= self.response_delay <= 1000, "in 0..1000")
+        if self.Kc > 0.0 and self.Dc > 0.0 and self.Jc > 0.0:
+            found.extend(ssgfpt_problems(self.Kc, self.Dc, self.Jc))
+        return found

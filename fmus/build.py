@@ -78,6 +78,11 @@ RECIPES: dict[str, FmuRecipe] = {
         "ssgfptcontroller",
         packages={"ssgfptcontroller_law": CONTROLLER_PACKAGE},
     ),
+    "CompromiseController": FmuRecipe(
+        "CompromiseController",
+        "compromisecontroller",
+        packages={"compromisecontroller_law": CONTROLLER_PACKAGE},
+    ),
 }
 
 
