@@ -41,8 +41,8 @@ class CompromiseTarget:
         q3 = σ3 + v3 τ - c sin x,    σ3 = q3 + c sin q1,   v3 = q3' + c cos q1 · q1'
 
     (all measured at t_k), hence the predicted errors e1 = qN1 - x,
-    e2 = qN2 - σ2 - v2 τ + x, e3 = qN3 - σ3 - v3 τ + c sin x.  The target x*(t)
-    minimizes J = Σ w_i e_i²; its derivatives follow from J_x(x*(t), t) = 0.
+    e2 = qN2 - σ2 - v2 τ + x, e3 = qN3 - σ3 - v3 τ + c sin x.  The target x_T(t)
+    minimizes J = Σ w_i e_i²; its derivatives follow from J_x(x_T(t), t) = 0.
     """
 
     __slots__ = ("weights", "coupling")
@@ -76,7 +76,7 @@ class CompromiseTarget:
         return sum(w * e * e for w, e in zip(self.weights, self.errors(x, nominal_positions, q, dq, tau)))
 
     def solve(self, nominal: tuple, q: tuple, dq: tuple) -> tuple[float, float, float]:
-        """(x*, x*', x*'') at t_k; ``nominal`` holds (qN_i, qN_i', qN_i'') for i = 1..3."""
+        """(x_T, x_T', x_T'') at t_k; ``nominal`` holds (qN_i, qN_i', qN_i'') for i = 1..3."""
         w1, w2, w3 = self.weights
         c = self.coupling
         sigma2, v2, sigma3, v3 = self.invariants(q, dq)
