@@ -3,6 +3,7 @@ connection changes, against an independent closed loop, against the figures of a
 independent implementation, with its state saved and restored; and the comparison."""
 
 import json
+import math
 import zipfile
 
 import numpy as np
@@ -11,7 +12,8 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from orchestrator.api import open_execution, prepared_system, simulate
-from orchestrator.protocol import MasterError
+from orchestrator.fmu_slave import FmuRefused, FmuSlave
+from orchestrator.protocol import MasterError, StepFailed
 from orchestrator.tora.cli import main
 from orchestrator.tora.comparison import SCENARIO_OVERRIDES, VARIANTS, compare, compromise_fmu
 from orchestrator.tora.metrics import tracking_rms
@@ -204,3 +206,29 @@ def test_comparison_writes_the_table_figures_and_claim(built, tmp_path):
 def test_the_compromise_fmu_is_built_where_it_is_missing(tmp_path):
     path = compromise_fmu(tmp_path)
     assert path == tmp_path / f"{MODEL}.fmu" and validate_fmu(str(path)) == []
+
+
+def _initialized(fmu, values):
+    slave = FmuSlave(fmu, "controller")
+    slave.bind(np.zeros(len(slave.output_names)), [])
+    slave.setup(0.0, 10.0)
+    slave.set_start_values(values)
+    slave.enter_initialization()
+    slave.exit_initialization()
+    return slave
+
+
+def test_during_the_run_tunables_are_checked_fixed_ones_and_bad_measurements_refused(compromise):
+    slave = _initialized(compromise, {})
+    slave.set_values({"w3": 2.0})  # in range: taken over
+    with pytest.raises(FmuRefused, match=r"setting w1 = -1.0 returned fmi2Fatal: w1 = -1.0: must be >= 0"):
+        slave.set_values({"w1": -1.0})
+    slave.free()
+    slave = _initialized(compromise, {})
+    with pytest.raises(FmuRefused, match="qN1_amp is a fixed parameter"):
+        slave.set_values({"qN1_amp": 0.2})
+    slave.free()
+    slave = _initialized(compromise, {"ddq1": math.inf})
+    with pytest.raises(StepFailed, match=r"controller returned fmi2Error at t = 0.*input ddq1 = inf"):
+        slave.do_step(0.0, 0.001)
+    slave.free()
