@@ -182,7 +182,7 @@ def test_bad_values_are_refused_with_one_line(system_file, compromise, parameter
 
 
 def test_comparison_writes_the_table_figures_and_claim(built, tmp_path):
-    result = compare("near-consistent", tmp_path / "near", stop_time=5.0, system_dir=built)
+    result = compare("near-consistent", tmp_path / "near", stop_time=3.0, system_dir=built)
     assert list(result["controllers"]) == [variant.key for variant in VARIANTS]
     for data in result["controllers"].values():
         assert set(data["axes"]) == {"q1", "q2", "q3"} and data["peak_abs_Q1"] > 0
@@ -201,6 +201,11 @@ def test_comparison_writes_the_table_figures_and_claim(built, tmp_path):
     assert claim["summary"] in (tmp_path / "near" / "comparison.md").read_text()
     with pytest.raises(MasterError, match="scenario 'paper': unknown"):
         compare("paper", tmp_path / "other", stop_time=1.0, system_dir=built)
+    # runs made already (by reproduce) are read, not repeated: the same figures
+    reused = compare("near-consistent", tmp_path / "again", stop_time=3.0, system_dir=built, existing_runs={
+        key: tmp_path / "near" / f"{key}.csv" for key in ("time_sharing_non_adaptive", "time_sharing_ssgfpt")})
+    assert json.dumps(reused["controllers"]) == json.dumps(result["controllers"])  # NaN: no q3 slot yet
+    assert not (tmp_path / "again" / "time_sharing_ssgfpt.csv").exists()
 
 
 def test_the_compromise_fmu_is_built_where_it_is_missing(tmp_path):

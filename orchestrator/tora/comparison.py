@@ -83,13 +83,17 @@ def compare(
     stop_time: float = DEFAULT_STOP_TIME,
     system_dir: Path = DEFAULT_BUILD_DIR,
     progress: bool = False,
+    existing_runs: Mapping[str, Path] | None = None,
 ) -> dict:
     """Run the four controllers on ``scenario``; write their CSVs, comparison.json,
     comparison.md and the overlaid figures into out_dir; return the metrics, with the
     ``time_sharing_vs_compromise`` claim under ``"claim"``.
 
     ``system_dir`` holds ToraClosedLoop.ssp and CompromiseController.fmu (both built
-    there first if missing).
+    there first if missing).  ``existing_runs`` maps a variant's key to the result CSV
+    of a run already made with the same scenario and stop time (e.g. reproduce's
+    ``non_adaptive.csv`` and ``adaptive.csv`` for the two time-sharing variants); those
+    are read instead of run again.
     """
     if scenario not in SCENARIO_OVERRIDES:
         raise MasterError(f"scenario {scenario!r}: unknown (choose from {', '.join(SCENARIO_OVERRIDES)})")
@@ -97,8 +101,15 @@ def compare(
     out_dir.mkdir(parents=True, exist_ok=True)
     system = default_system(Path(system_dir))
     compromise = compromise_fmu(Path(system_dir))
+    existing_runs = dict(existing_runs or {})
+    unknown = set(existing_runs) - set(_VARIANT)
+    if unknown:
+        raise MasterError(f"existing runs {sorted(unknown)}: no such controller (choose from {', '.join(_VARIANT)})")
     tables = {}
     for variant in VARIANTS:
+        if variant.key in existing_runs:
+            tables[variant.key] = cycle_table(pd.read_csv(existing_runs[variant.key]))
+            continue
         output = out_dir / f"{variant.key}.csv"
         simulate(
             system,
