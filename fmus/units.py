@@ -33,6 +33,8 @@ BASE_UNITS: dict[str, dict[str, int]] = {
     "1/s": {"s": -1},
     "s2/rad": {"s": 2, "rad": -1},
     "s2/m": {"s": 2, "m": -1},
+    "1/rad2": {"rad": -2},
+    "1/m2": {"m": -2},
 }
 
 

@@ -55,8 +55,10 @@ def test_fmu_validates_and_has_the_time_sharing_controllers_interface(built, com
     assert {name for name, v in ours.items() if v.causality == "output"} == shared_outputs | {"q1_target"}
     for name in ("Lambda", "Kc", "Ac1", "tau_na", "adaptive", "M_a", "g_a", "response_delay", "Q1_max", "qN2_omega"):
         assert ours[name].causality == "parameter" and ours[name].start == theirs[name].start, name
-    for name in ("w1", "w2", "w3"):
+    for name, unit in (("w1", "1/rad2"), ("w2", "1/rad2"), ("w3", "1/m2")):
         assert ours[name].causality == "parameter" and ours[name].variability == "tunable"
+        assert ours[name].unit == unit  # the cost w1 e1² + w2 e2² + w3 e3² is dimensionless
+    assert ours["q1_target"].unit == "rad" and ours["ddq_des"].unit == "rad/s2"
     cs = read_model_description(str(compromise)).coSimulation
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
     with zipfile.ZipFile(compromise) as archive:
