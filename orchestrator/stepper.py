@@ -6,8 +6,11 @@ them from C, a chunk of steps at a time, with exactly the Python loop's semantic
 
 * :func:`library` compiles ``_stepper.c`` once per source and compiler into
   ``$XDG_CACHE_HOME/tora-cosim/`` (default ``~/.cache/tora-cosim/``), atomically,
-  and loads it; any failure (no compiler, no writable cache, a load error) means
-  None and one debug log line;
+  and loads it.  Without a C compiler it is None and one debug log line (the Python
+  loop is the documented fallback); with a compiler, a failure to build or load it
+  (a compile error, no writable cache) is None too, but one warning that names the
+  compiler's error, since the run is then silently several times slower;
+  :func:`kernel_problem` says why it is None;
 * :func:`kernel_for` gives a :class:`Kernel` for an Execution's slaves when every
   one offers its raw FMI calls through ``stepping_calls`` (the optional part of
   :class:`~orchestrator.protocol.Slave`; a slave that answers None keeps the Python
@@ -21,6 +24,7 @@ import functools
 import hashlib
 import logging
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -30,7 +34,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["CHUNK", "Kernel", "cache_folder", "kernel_for", "library"]
+__all__ = ["CHUNK", "Kernel", "cache_folder", "kernel_for", "kernel_problem", "library"]
 
 LOG = logging.getLogger("tora_cosim.stepper")
 SOURCE = Path(__file__).with_name("_stepper.c")
@@ -65,24 +69,44 @@ def cache_folder() -> Path:
     return (Path(base) if base and os.path.isabs(base) else Path.home() / ".cache") / "tora-cosim"
 
 
+class CompilerMissing(FileNotFoundError):
+    """No C compiler: the Python loop is the documented fallback, not a fault."""
+
+
 def library():
-    """The compiled kernel (a ctypes.CDLL), or None without a C compiler or cache."""
-    return _load(os.environ.get("CC") or "cc", str(cache_folder()))
+    """The compiled kernel (a ctypes.CDLL), or None (then :func:`kernel_problem` says why)."""
+    return _load(os.environ.get("CC") or "cc", str(cache_folder()))[0]
+
+
+def kernel_problem() -> str | None:
+    """Why :func:`library` is None (no compiler, the compiler's error, a load error), else None."""
+    return _load(os.environ.get("CC") or "cc", str(cache_folder()))[1]
 
 
 @functools.lru_cache(maxsize=None)
 def _load(compiler: str, folder: str):
+    """(library, None) or (None, why); cached, so each problem is reported once."""
     try:
         path = _build(shlex.split(compiler), Path(folder))
         lib = ctypes.CDLL(str(path))
         run = lib.tora_cosim_run
-    except Exception as error:  # no compiler, no cache, a compile or load error: the Python loop
+    except CompilerMissing as error:
         LOG.debug("C stepping kernel unavailable, using the Python loop: %s", error)
-        return None
+        return None, str(error)
+    except Exception as error:  # a compiler is there, so this is a fault: say so
+        LOG.warning("the C stepping kernel failed to build or load, using the slower Python loop: %s", error)
+        return None, str(error)
     run.argtypes = [ctypes.POINTER(_System), ctypes.c_longlong, ctypes.c_longlong, ctypes.c_void_p,
                     ctypes.POINTER(_Failure)]
     run.restype = ctypes.c_longlong
-    return lib
+    return lib, None
+
+
+def _compiler_errors(stderr: str) -> str:
+    """The compiler's error lines (all of them up to a few), else its last line."""
+    lines = stderr.strip().splitlines()
+    errors = [line.strip() for line in lines if re.search(r"\berror\b", line, re.IGNORECASE)]
+    return "; ".join(errors[:3]) if errors else (lines[-1].strip() if lines else "no message")
 
 
 def _build(command: list[str], folder: Path) -> Path:
@@ -92,7 +116,7 @@ def _build(command: list[str], folder: Path) -> Path:
 
     compiler = shutil.which(command[0]) if command else None
     if compiler is None:
-        raise FileNotFoundError(f"no C compiler {shlex.join(command)!r}")
+        raise CompilerMissing(f"no C compiler {shlex.join(command)!r}")
     include = Path(fmpy.__file__).resolve().parent / "c-code"
     stat = os.stat(compiler)
     digest = hashlib.sha256()
@@ -110,7 +134,7 @@ def _build(command: list[str], folder: Path) -> Path:
         result = subprocess.run([compiler, *command[1:], *CFLAGS, f"-I{include}", "-o", temporary, str(SOURCE), "-lm"],
                                 capture_output=True, text=True, timeout=120)
         if result.returncode != 0:
-            raise RuntimeError(f"{shlex.join(command)} failed: {(result.stderr.strip().splitlines() or ['?'])[-1]}")
+            raise RuntimeError(f"{shlex.join(command)} failed on {SOURCE.name}: {_compiler_errors(result.stderr)}")
         os.replace(temporary, target)
     finally:
         if os.path.exists(temporary):

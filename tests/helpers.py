@@ -1,7 +1,10 @@
-"""Building small third-party FMUs for tests with plain pythonfmu (not our build code)."""
+"""Test helpers: building small third-party FMUs with plain pythonfmu (not our build
+code), finding the C compiler, telling which stepping loop ran."""
 
 from __future__ import annotations
 
+import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -52,3 +55,41 @@ def plain_pythonfmu(script: Path, out: Path) -> Path:
             sink.writestr(item, disarm_exit_hook(data) if item.filename.endswith(".so") else data)
     patched.replace(fmu)
     return fmu
+
+
+def c_compiler() -> str | None:
+    """The C compiler the project would use ($CC, else cc), if it is on PATH.  Only
+    without one may a test of the project's C code skip; with one, a failing
+    compile must fail the test."""
+    command = shlex.split(os.environ.get("CC") or "cc")
+    return shutil.which(command[0]) if command else None
+
+
+def require_c_kernel() -> None:
+    """Skip (visibly) only on a machine without a C compiler; with one, the C stepping
+    kernel must build and load, else the test fails with the compiler's error."""
+    import pytest
+
+    from orchestrator import stepper
+
+    if c_compiler() is None:
+        pytest.skip("no C compiler ($CC or cc on PATH): the C stepping kernel cannot be built here")
+    if stepper.library() is None:
+        pytest.fail(f"a C compiler is present, but the C stepping kernel does not build: {stepper.kernel_problem()}")
+
+
+def spy_on_loops(monkeypatch) -> list[str]:
+    """A list that receives "kernel" or "python" each time an Execution runs its C
+    kernel or its Python loop (so a test can assert which one actually ran)."""
+    from orchestrator.master import Execution
+
+    seen: list[str] = []
+    for name, label in (("_run_kernel", "kernel"), ("_run_python", "python")):
+        original = getattr(Execution, name)
+
+        def wrapper(self, *args, _original=original, _label=label):
+            seen.append(_label)
+            return _original(self, *args)
+
+        monkeypatch.setattr(Execution, name, wrapper)
+    return seen

@@ -6,7 +6,6 @@ from __future__ import annotations
 import ctypes
 import math
 import re
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -29,11 +28,13 @@ from fmus import native_build
 from fmus.native_build import CompilerNotFound, NativeBuildError, build_native_plant
 from orchestrator import api
 from orchestrator.tora import system as tora
+from tests.helpers import c_compiler
 from tests.plant import PlantParameters
 
 OUTPUTS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in (1, 2, 3)]
-HAVE_CC = shutil.which("cc") is not None
-pytestmark = pytest.mark.skipif(not HAVE_CC, reason="no C compiler (cc)")
+# Only a machine without a compiler skips; with one, a failing compile fails the tests.
+HAVE_CC = c_compiler() is not None
+pytestmark = pytest.mark.skipif(not HAVE_CC, reason="no C compiler ($CC or cc on PATH) to build ToraPlantNative.fmu")
 
 
 @pytest.fixture(scope="module")

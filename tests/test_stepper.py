@@ -1,6 +1,7 @@
 """The C stepping kernel (orchestrator/stepper.py, orchestrator/_stepper.c) against the
 Python loop of Execution.run_until: the same rows to the bit, the same failures, the
-same checkpoints, and a silent fallback without a compiler."""
+same checkpoints; a quiet fallback without a compiler, a warning when a compiler is
+there but the kernel does not build."""
 
 from __future__ import annotations
 
@@ -13,24 +14,20 @@ from orchestrator import api, session, stepper
 from orchestrator.fmu_slave import FmuSlave
 from orchestrator.master import Connection, Execution, MasterError, StepFailed
 from orchestrator.observers import Recorder
-from tests.helpers import DATA, plain_pythonfmu
+from tests.helpers import DATA, plain_pythonfmu, require_c_kernel, spy_on_loops
 
-pytestmark = pytest.mark.skipif(stepper.library() is None, reason="no C compiler: the kernel cannot be built")
+
+@pytest.fixture(scope="module", autouse=True)
+def kernel_builds():
+    """Every test here needs the kernel: without a compiler they skip, with one a
+    kernel that does not build fails them."""
+    require_c_kernel()
 
 
 @pytest.fixture
 def used(monkeypatch):
     """The loops that ran ("kernel", "python"), in order."""
-    seen = []
-    for name, label in (("_run_kernel", "kernel"), ("_run_python", "python")):
-        original = getattr(Execution, name)
-
-        def wrapper(self, *args, _original=original, _label=label):
-            seen.append(_label)
-            return _original(self, *args)
-
-        monkeypatch.setattr(Execution, name, wrapper)
-    return seen
+    return spy_on_loops(monkeypatch)
 
 
 def both(monkeypatch, used, run):
@@ -308,16 +305,47 @@ def test_no_compiler_falls_back_silently_but_for_a_debug_line(system_file, tmp_p
     assert set(used) == {"kernel"}
 
 
-def test_an_unwritable_cache_or_a_failing_compiler_falls_back(tmp_path, monkeypatch, caplog):
+def test_an_unwritable_cache_or_a_failing_compiler_falls_back_with_a_warning(tmp_path, monkeypatch, caplog):
+    """A compiler is there, so a kernel that cannot be built is a fault worth one
+    warning each (not the silent debug line of a machine without a compiler)."""
     (tmp_path / "file").write_text("not a folder")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "file"))
-    assert stepper.library() is None
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setenv("CC", "cc -fno-such-option")
     with caplog.at_level(logging.DEBUG, logger="tora_cosim.stepper"):
         assert stepper.library() is None
-    assert "cc -fno-such-option failed: " in caplog.text
+        monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+        monkeypatch.setenv("CC", "cc -fno-such-option")
+        assert stepper.library() is None and stepper.library() is None
+    records = [r for r in caplog.records if r.name == "tora_cosim.stepper"]
+    assert [r.levelname for r in records] == ["WARNING", "WARNING"]
+    assert "file" in records[0].getMessage()
+    assert "cc -fno-such-option failed on _stepper.c: " in records[1].getMessage()
+    assert "fno-such-option" in stepper.kernel_problem()
     assert list((tmp_path / "cache" / "tora-cosim").iterdir()) == []  # no temporary file left
+
+
+def test_a_kernel_that_does_not_compile_is_a_warning_and_the_run_goes_on_in_python(
+    system_file, tmp_path, monkeypatch, used, caplog
+):
+    """A syntax error planted in a copy of _stepper.c: the compiler's own error line
+    appears once in a warning, and runs still work, through the Python loop, with
+    the Python loop's results."""
+    broken = tmp_path / "_stepper.c"
+    text = stepper.SOURCE.read_text()
+    assert text.count("#include <math.h>") == 1
+    broken.write_text(text.replace("#include <math.h>", "#include <math.h>\nint planted_error(void) { return 1 }"))
+    monkeypatch.setattr(stepper, "SOURCE", broken)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.delenv("TORA_COSIM_PURE_PYTHON", raising=False)
+    with caplog.at_level(logging.DEBUG, logger="tora_cosim.stepper"):
+        first = api.simulate(system_file, stop_time=0.5)
+        api.simulate(system_file, stop_time=0.1)
+    warnings = [r.getMessage() for r in caplog.records if r.name == "tora_cosim.stepper"]
+    assert len(warnings) == 1 and caplog.records[0].levelname == "WARNING", warnings
+    assert "failed to build or load" in warnings[0] and "_stepper.c" in warnings[0]
+    assert "error: expected" in warnings[0], warnings[0]  # the compiler's own message
+    assert set(used) == {"python"}
+    monkeypatch.setenv("TORA_COSIM_PURE_PYTHON", "1")
+    assert same_bits(first.to_numpy(np.float64), api.simulate(system_file, stop_time=0.5).to_numpy(np.float64))
 
 
 def test_the_library_is_built_once_into_the_cache(tmp_path, monkeypatch):
