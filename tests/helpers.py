@@ -1,8 +1,10 @@
 """Test helpers: building small third-party FMUs with plain pythonfmu (not our build
-code), finding the C compiler, telling which stepping loop ran."""
+code), finding the C compiler, telling which stepping loop ran, the closed forms of
+the tracking law."""
 
 from __future__ import annotations
 
+import math
 import os
 import shlex
 import shutil
@@ -93,3 +95,19 @@ def spy_on_loops(monkeypatch) -> list[str]:
 
         monkeypatch.setattr(Execution, name, wrapper)
     return seen
+
+
+def default_nominal(axis: int, t: float) -> tuple[float, float]:
+    """qN_i(t), qN_i'(t) of design.md section 2, step 2, with the FMU defaults (the
+    oracle's table, written from design.md)."""
+    from tests import oracle
+
+    p = oracle.CONTROLLER_DEFAULTS
+    amp, omega, phase = p[f"qN{axis}_amp"], p[f"qN{axis}_omega"], p[f"qN{axis}_phase"]
+    return p[f"qN{axis}_offset"] + amp * math.sin(omega * t + phase), amp * omega * math.cos(omega * t + phase)
+
+
+def kinematic_law(e0: float, de0: float, duration: float, lam: float) -> float:
+    """The tracking error ``duration`` after (e0, e0') under (Λ + d/dt)² e = 0,
+    eq. (8b): what the adaptive law realizes once the response equals the desired."""
+    return (e0 + (de0 + lam * e0) * duration) * math.exp(-lam * duration)

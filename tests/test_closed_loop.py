@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 
 from orchestrator.api import simulate
 from tests import oracle
-from tests.helpers import require_c_kernel, spy_on_loops
+from tests.helpers import default_nominal, kinematic_law, require_c_kernel, spy_on_loops
 
 STOP = 6.0  # one full rotation of the slots and the start of the next
 
@@ -94,25 +94,13 @@ def test_closed_loop_equals_the_independent_oracle(system_file, case, loop):
 H = 0.001
 SLOTS = {1: (0, 1999), 2: (2000, 3999), 3: (4000, 4999)}  # first and last cycle of each first slot
 WINDOW = round(oracle.CONTROLLER_DEFAULTS["tau_na"] / H)  # cycles of inactive adaptivity at a slot start
-
-
-def _nominal(axis, t):
-    """qN, qN' of docs/design.md section 2, step 2, with the defaults (the oracle's table)."""
-    p = oracle.CONTROLLER_DEFAULTS
-    amp, omega, phase = p[f"qN{axis}_amp"], p[f"qN{axis}_omega"], p[f"qN{axis}_phase"]
-    return p[f"qN{axis}_offset"] + amp * math.sin(omega * t + phase), amp * omega * math.cos(omega * t + phase)
+LAMBDA = oracle.CONTROLLER_DEFAULTS["Lambda"]
 
 
 def _error(frame, axis, k):
     """(e, e') at t_k from the run's plant columns and the closed-form nominal motion."""
-    t = frame["time"].iloc[k]
-    qN, dqN = _nominal(axis, t)
+    qN, dqN = default_nominal(axis, frame["time"].iloc[k])
     return qN - frame[f"plant.q{axis}"].iloc[k], dqN - frame[f"plant.dq{axis}"].iloc[k]
-
-
-def _kinematic_law(e0, de0, duration, lam=oracle.CONTROLLER_DEFAULTS["Lambda"]):
-    """The solution of (Λ + d/dt)² e = 0, eq. (8b), after ``duration``."""
-    return (e0 + (de0 + lam * e0) * duration) * math.exp(-lam * duration)
 
 
 def _model_alone(axis, frame):
@@ -149,7 +137,7 @@ def test_adaptive_control_realizes_the_kinematic_law_and_the_model_alone_does_no
 
     Adaptive: once the realized acceleration equals the desired one, the error obeys
     eq. (8b), so from its state at the end of the τ_NA window the slot ends at
-    _kinematic_law(e0, e0', T).  The iteration of eq. (2) makes one step per cycle
+    kinematic_law(e0, e0', T).  The iteration of eq. (2) makes one step per cycle
     behind a moving solution, so it lags: with contraction 1 + c (docs/design.md,
     "Convergence margin") by about (1 + c)/(-c) cycles of the solution's change,
     which for q1 (r* moves at about G' q1'/f' ≈ 3 rad/s³) leaves an acceleration
@@ -163,7 +151,7 @@ def test_adaptive_control_realizes_the_kinematic_law_and_the_model_alone_does_no
     adaptive = simulate(system_file, stop_time=STOP)
     for axis, (first, last) in SLOTS.items():
         start = first + WINDOW
-        predicted = _kinematic_law(*_error(adaptive, axis, start), H * (last - start))
+        predicted = kinematic_law(*_error(adaptive, axis, start), H * (last - start), LAMBDA)
         measured = _error(adaptive, axis, last)[0]
         assert abs(predicted) / 3 < abs(measured) < 3 * abs(predicted), (axis, measured, predicted)
         assert np.sign(measured) == np.sign(predicted), axis

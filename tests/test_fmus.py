@@ -10,7 +10,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-from tests import oracle
+from tests import oracle, sigmoids
 
 MODELS = ("ToraPlant", "SsgfptController")
 
@@ -101,9 +101,13 @@ def test_controller_runs_alone_under_fmpy(built):
 
 
 def test_x_star_is_reported_as_a_calculated_parameter(built):
+    """x* against an independent bisection of eq. (3) (tests/sigmoids.py), for a
+    changed Kc and for the defaults, where it is the paper's Table 2 value: x* =
+    1.435116 for Kc = 0.5, Dc = 0.6, Jc = 0.2 (six decimals, so within 5e-7)."""
     result = simulate_fmu(str(built / "SsgfptController.fmu"), stop_time=0.01, output_interval=0.001,
                           start_values={"Kc": 0.4}, output=["x_star"])
-    from controller import Ssgfpt
-    assert result["x_star"][-1] == pytest.approx(Ssgfpt(0.4, 0.6, 0.2).x_star, abs=1e-14)
+    assert result["x_star"][-1] == pytest.approx(sigmoids.bisect_fixed_point(0.4, 0.6, 0.2), abs=1e-14)
     default = simulate_fmu(str(built / "SsgfptController.fmu"), stop_time=0.01, output_interval=0.001, output=["x_star"])
-    assert default["x_star"][0] == pytest.approx(1.435116, abs=1e-6)
+    derived = sigmoids.bisect_fixed_point(0.5, 0.6, 0.2)
+    assert derived == pytest.approx(1.435116, abs=5e-7)  # Table 2
+    assert default["x_star"][0] == pytest.approx(derived, abs=1e-14)

@@ -12,6 +12,21 @@ from tests.plant import DormandPrince45, IntegrationError, PlantParameters, Tora
 EXACT = dict(M=5.0, L=1.0, m=2.0, Theta=6.0, g=9.81)
 
 
+def mass_matrix(q1, M, L, m, Theta, g=None):
+    """Eq. (4)'s matrix, written here from the paper (not the plant's code)."""
+    return np.array([[m * L**2 + Theta, Theta, m * L * math.cos(q1)],
+                     [Theta, Theta, 0.0],
+                     [m * L * math.cos(q1), 0.0, m + M]])
+
+
+def energy(state, M, L, m, Theta, g):
+    """Kinetic energy q'ᵀ M(q1) q'/2 plus the potential m g L cos q1, whose
+    -dV/dq1 = m L g sin q1 is the force that eq. (4) moves to its left side as
+    -mLg sin q1 (q1 = 0 upright): conserved with no generalized forces."""
+    dq = np.array(state[3:6])
+    return 0.5 * dq @ mass_matrix(state[0], M, L, m, Theta) @ dq + m * g * L * math.cos(state[0])
+
+
 def test_accelerations_solve_eq_4_for_any_forces():
     rng = random.Random(4)
     for _ in range(300):
@@ -22,15 +37,17 @@ def test_accelerations_solve_eq_4_for_any_forces():
         a = np.array(plant.accelerations(q1, dq1, *forces))
         m, L, g = params["m"], params["L"], params["g"]
         bias = np.array([-m * L * g * math.sin(q1), 0.0, -m * L * math.sin(q1) * dq1**2])
-        residual = np.array(plant.mass_matrix(q1)) @ a + bias - forces
+        residual = mass_matrix(q1, **params) @ a + bias - forces
         assert np.max(np.abs(residual)) < 1e-9 * (1 + np.max(np.abs(forces)))
 
 
-def test_mass_matrix_is_symmetric_positive_definite():
+def test_mass_matrix_is_eq_4s_and_symmetric_positive_definite():
     rng = random.Random(1)
     for _ in range(200):
         params = {k: rng.uniform(0.01, 20.0) for k in ("M", "L", "m", "Theta")} | {"g": 9.81}
-        matrix = np.array(ToraDynamics(**params).mass_matrix(rng.uniform(-10, 10)))
+        q1 = rng.uniform(-10, 10)
+        matrix = np.array(ToraDynamics(**params).mass_matrix(q1))
+        assert np.allclose(matrix, mass_matrix(q1, **params), rtol=1e-14, atol=0)
         assert np.allclose(matrix, matrix.T)
         assert np.min(np.linalg.eigvalsh(matrix)) > 0
 
@@ -47,12 +64,16 @@ def _free_motion(seconds: float, state, forces=(0.0, 0.0, 0.0), step=0.001):
 def test_conservation_laws_over_30_s_with_no_torque():
     """Energy, dial momentum and cart momentum, 30 s at 1 ms communication steps."""
     plant, states = _free_motion(30.0, [0.3, 0.1, -0.2, 0.5, 0.2, -0.1])
-    energy = [plant.energy(s) for s in states]
-    dial = [plant.dial_momentum(s) for s in states]
-    cart = [plant.cart_momentum(s) for s in states]
-    assert max(abs(e - energy[0]) for e in energy) < 1e-7 * abs(energy[0])
+    m, L, M, Theta = EXACT["m"], EXACT["L"], EXACT["M"], EXACT["Theta"]
+    energies = [energy(s, **EXACT) for s in states]
+    dial = [Theta * (s[3] + s[4]) for s in states]  # row 2 of eq. (4) with Q2 = 0
+    cart = [(m + M) * s[5] + m * L * math.cos(s[0]) * s[3] for s in states]  # row 3 with Q3 = 0
+    assert max(abs(e - energies[0]) for e in energies) < 1e-7 * abs(energies[0])
     assert max(abs(d - dial[0]) for d in dial) < 1e-9
     assert max(abs(c - cart[0]) for c in cart) < 1e-9
+    assert plant.energy(states[-1]) == pytest.approx(energies[-1], rel=1e-12)  # the plant's own diagnostics agree
+    assert plant.dial_momentum(states[-1]) == pytest.approx(dial[-1], abs=1e-12)
+    assert plant.cart_momentum(states[-1]) == pytest.approx(cart[-1], abs=1e-12)
     assert max(abs(s[0]) for s in states) > 1.0  # it really moved: the beam fell over
 
 

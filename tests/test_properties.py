@@ -19,24 +19,36 @@ force = st.floats(min_value=-500.0, max_value=500.0)
 ssgfpt_parameter = st.floats(min_value=1e-3, max_value=20.0)
 
 
-@settings(max_examples=150, deadline=None)
-@given(M=positive, L=positive, m=positive, Theta=positive, g=st.floats(0.0, 30.0),
-       q=st.tuples(angle, angle, st.floats(-10, 10)), dq=st.tuples(rate, rate, rate),
-       Q=st.tuples(force, force, force))
-def test_plant_never_crashes_on_valid_parameters_and_states(M, L, m, Theta, g, q, dq, Q):
-    params = PlantParameters(M=M, L=L, m=m, Theta=Theta, g=g)
-    assert params.problems() == []
-    dynamics = ToraDynamics.from_parameters(params)
-    integrator = DormandPrince45(dynamics, params.rtol, params.atol)
-    state = [*q, *dq]
-    try:
-        for k in range(3):
-            state = integrator.advance(state, k * 0.001, (k + 1) * 0.001, Q)
-    except IntegrationError as error:  # the documented way to fail: it names the time
-        assert "t = " in str(error)
-        return
-    assert all(math.isfinite(v) for v in state)
-    assert all(math.isfinite(a) for a in dynamics.accelerations(state[0], state[3], *Q))
+def test_plant_never_crashes_on_valid_parameters_and_states():
+    """Random valid plants, states and forces: three steps end finite, or in the
+    documented IntegrationError naming the time.  That way out must stay rare: an
+    integrator that always failed would otherwise pass, so at least 90 % of the
+    examples must integrate (all of them did when this test was written)."""
+    outcomes: list[bool] = []
+
+    @settings(max_examples=150, deadline=None, database=None)
+    @given(M=positive, L=positive, m=positive, Theta=positive, g=st.floats(0.0, 30.0),
+           q=st.tuples(angle, angle, st.floats(-10, 10)), dq=st.tuples(rate, rate, rate),
+           Q=st.tuples(force, force, force))
+    def three_steps(M, L, m, Theta, g, q, dq, Q):
+        params = PlantParameters(M=M, L=L, m=m, Theta=Theta, g=g)
+        assert params.problems() == []
+        dynamics = ToraDynamics.from_parameters(params)
+        integrator = DormandPrince45(dynamics, params.rtol, params.atol)
+        state = [*q, *dq]
+        try:
+            for k in range(3):
+                state = integrator.advance(state, k * 0.001, (k + 1) * 0.001, Q)
+        except IntegrationError as error:  # the documented way to fail: it names the time
+            assert "t = " in str(error)
+            outcomes.append(False)
+            return
+        assert all(math.isfinite(v) for v in state)
+        assert all(math.isfinite(a) for a in dynamics.accelerations(state[0], state[3], *Q))
+        outcomes.append(True)
+
+    three_steps()
+    assert len(outcomes) >= 100 and sum(outcomes) >= 0.9 * len(outcomes), (sum(outcomes), len(outcomes))
 
 
 controller_parameters = st.builds(

@@ -17,6 +17,7 @@ from orchestrator.fmu_slave import FmuRefused, FmuSlave
 from orchestrator.master import Execution, StepFailed
 from orchestrator.ssp import ComponentSpec, SystemSpec, write_ssp
 from orchestrator.tora.cli import main
+from tests import sigmoids
 from tests.helpers import DATA, plain_pythonfmu
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,7 +57,11 @@ def test_controller_refuses_meaningless_parameters_by_name(built, name, value):
 
 
 def test_controller_refuses_ssgfpt_parameters_without_a_unique_fixed_point(built):
+    """A random draw of (Kc, Dc, Jc) (about 2 % of draws have three fixed points,
+    controller/ssgfpt.py); that it has three is counted here by an independent sign
+    scan of F(x) - x (tests/sigmoids.py), not by the controller's fixed_points()."""
     values = {"Kc": 0.3639211765245108, "Dc": 0.19440193583908325, "Jc": 0.025206178329937177}
+    assert sigmoids.count_fixed_points(values["Kc"], values["Dc"], values["Jc"]) == 3
     with pytest.raises(FmuRefused, match="3 fixed points"):
         initialized(built / "SsgfptController.fmu", "controller", values)
 

@@ -9,7 +9,7 @@ import pytest
 from orchestrator.api import simulate
 from orchestrator.master import MasterError
 from orchestrator.tora.cli import main
-from tests.helpers import DATA, pythonfmu_build
+from tests.helpers import DATA, default_nominal, kinematic_law, pythonfmu_build
 
 ROOT = Path(__file__).resolve().parents[1]
 STOP = 6.0
@@ -105,10 +105,17 @@ def test_plant_without_accelerations_and_response_from_velocity(system_file, pla
     )
     assert_same_loop(ours, theirs, POSITIONS)
     assert "plant.beam_acc" not in theirs.columns
-    # It still adapts: the q1 error at the end of the first q1 slot stays small.
-    end_of_slot = 1999
-    error = theirs["controller.qN1"].iloc[end_of_slot + 1] - theirs["plant.beam_angle"].iloc[end_of_slot]
-    assert abs(error) < 0.01
+    # It still adapts: the q1 error at the end of the first q1 slot follows eq. (8b)
+    # from the end of the τ_NA window, within the band of a factor 3 that
+    # test_closed_loop derives for the iteration's lag (the model alone ends at 0.15 rad).
+    start, end_of_slot = 5, 1999
+
+    def error(k):
+        qN, dqN = default_nominal(1, theirs["time"].iloc[k])
+        return qN - theirs["plant.beam_angle"].iloc[k], dqN - theirs["plant.beam_rate"].iloc[k]
+
+    predicted = kinematic_law(*error(start), 0.001 * (end_of_slot - start), lam=4.0)  # Table 2: Λ = 4
+    assert abs(predicted) / 3 < abs(error(end_of_slot)[0]) < 3 * abs(predicted)
 
 
 def test_unmapped_connections_of_a_replacement_are_an_error(system_file, plant_without_accelerations):
