@@ -98,8 +98,8 @@ def spy_on_loops(monkeypatch) -> list[str]:
 
 
 def default_nominal(axis: int, t: float) -> tuple[float, float]:
-    """qN_i(t), qN_i'(t) of design.md section 2, step 2, with the FMU defaults (the
-    oracle's table, written from design.md)."""
+    """qN_i(t), qN_i'(t) of docs/design.md section 2, step 2, with the FMU defaults (the
+    oracle's table, written from docs/design.md)."""
     from tests import oracle
 
     p = oracle.CONTROLLER_DEFAULTS

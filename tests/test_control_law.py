@@ -14,7 +14,7 @@ X_STAR = sigmoids.bisect_fixed_point(0.5, 0.6, 0.2)  # Table 2's Kc, Dc, Jc
 
 
 def desired_q1(t: float, q1: float = Q[0], dq1: float = 0.0) -> float:
-    """Eq. (8c) for qN1 = 0.4 sin 0.8t (the default nominal motion, design.md section 5)."""
+    """Eq. (8c) for qN1 = 0.4 sin 0.8t (the default nominal motion, docs/design.md section 5)."""
     e = 0.4 * math.sin(0.8 * t) - q1
     de = 0.32 * math.cos(0.8 * t) - dq1
     return -0.256 * math.sin(0.8 * t) + 2 * LAMBDA * de + LAMBDA**2 * e
@@ -49,7 +49,7 @@ def test_non_adaptive_mode_uses_the_desired_acceleration():
 
 
 def test_the_first_cycle_matches_the_worked_example():
-    """design.md, "A worked first cycle": plant at rest, ddq_des = 2 Λ qN1'(0) = 2.56,
+    """docs/design.md, "A worked first cycle": plant at rest, ddq_des = 2 Λ qN1'(0) = 2.56,
     Q1 = I_a 2.56 with I_a = 3·1.5²·7.5/10.5 (Table 1's approximate model)."""
     out = ControlLaw(ControllerParameters()).cycle(0.0, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3, CycleResult())
     assert out.ddq_des == pytest.approx(2.56, abs=1e-14) and out.ddq_deformed == out.ddq_des
