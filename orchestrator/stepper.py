@@ -9,7 +9,7 @@ them from C, a chunk of steps at a time, with exactly the Python loop's semantic
   and loads it.  Without a C compiler it is None and one debug log line (the Python
   loop is the documented fallback); with a compiler, a failure to build or load it
   (a compile error, no writable cache) is None too, but one warning that names the
-  compiler's error, since the run is then silently several times slower;
+  compiler's error, since the run is then several times slower;
   :func:`kernel_problem` says why it is None;
 * :func:`kernel_for` gives a :class:`Kernel` for an Execution's slaves when every
   one offers its raw FMI calls through ``stepping_calls`` (the optional part of
