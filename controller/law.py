@@ -14,7 +14,7 @@ from .schedule import RotarySchedule
 from .ssgfpt import Ssgfpt
 from .tracking import SinusoidalMotion, desired_acceleration
 
-__all__ = ["ControlLaw", "CycleResult", "InputError", "check_finite", "limit_torque"]
+__all__ = ["ControlLaw", "CycleResult", "InputError", "check_finite", "contraction_estimate", "limit_torque"]
 
 
 class InputError(ValueError):
@@ -24,10 +24,33 @@ class InputError(ValueError):
 INPUT_NAMES = ("q1", "q2", "q3", "dq1", "dq2", "dq3", "ddq1", "ddq2", "ddq3")
 
 
+def contraction_estimate(r: float, r_p: float, r_2p: float, r_3p: float, floor: float) -> float:
+    """The observed contraction of the SSGFPT iteration, from four deformed inputs of
+    one chain of eq. (2): r = r_k, r_p = r_{k-p}, r_2p = r_{k-2p}, r_3p = r_{k-3p}.
+
+        rho_k = ((r_k - r_{k-p}) - (r_{k-p} - r_{k-2p}))
+              / ((r_{k-p} - r_{k-2p}) - (r_{k-2p} - r_{k-3p}))
+
+    The ratio of successive second differences: a slowly moving solution r*(t) adds
+    a nearly constant amount to every change, which the second difference removes,
+    so near the solution rho_k -> dG/dr = 1 + F'(x*) Ac f'.  0.0 when the
+    denominator is not above ``floor`` in magnitude (the changes are at the level of
+    the plant's integration error).  Evaluated in exactly this order.
+    """
+    step = r - r_p
+    step_p = r_p - r_2p
+    step_2p = r_2p - r_3p
+    numerator = step - step_p
+    denominator = step_p - step_2p
+    if abs(denominator) > floor:
+        return numerator / denominator
+    return 0.0
+
+
 class CycleResult:
     """The outputs of cycle k, held over [t_k, t_k + h]."""
 
-    __slots__ = ("Q1", "active_axis", "adaptivity_on", "qN", "ddq_des", "ddq_deformed", "saturated")
+    __slots__ = ("Q1", "active_axis", "adaptivity_on", "qN", "ddq_des", "ddq_deformed", "contraction", "saturated")
 
     def __init__(self) -> None:
         self.Q1 = 0.0
@@ -36,6 +59,7 @@ class CycleResult:
         self.qN = (0.0, 0.0, 0.0)
         self.ddq_des = 0.0
         self.ddq_deformed = 0.0
+        self.contraction = 0.0
         self.saturated = False
 
 
@@ -46,6 +70,9 @@ class ControlLaw:
     paired with the deformed input that caused it, ``response_delay`` cycles before
     the previous one: r_{k-1-d}.  Until that input exists, and during the first
     ``tau_na`` of every slot, adaptivity is off and r_k = ddq_des.
+
+    It also estimates the contraction of the iteration (:func:`contraction_estimate`):
+    the deformed inputs of the last 3 (d + 1) cycles are kept for it.
     """
 
     def __init__(self, params: ControllerParameters) -> None:
@@ -63,7 +90,11 @@ class ControlLaw:
             for i in (1, 2, 3)
         )
         self.retune()
-        self._inputs_history: deque[float] = deque(maxlen=params.response_delay + 1)
+        # r_{k-3p} .. r_{k-1}, p = d + 1: eq. (2) uses r_{k-p}, the contraction all three.
+        self._stride = params.response_delay + 1
+        self._inputs_history: deque[float] = deque(maxlen=3 * self._stride)
+        self._adaptive_streak = 0
+        self._previous_axis = 0
         self._previous_time: float | None = None
         self._previous_dq = (0.0, 0.0, 0.0)
         self.saturation_count = 0
@@ -104,16 +135,27 @@ class ControlLaw:
             response = ddq[j]
 
         history = self._inputs_history
+        stride = self._stride
         adaptivity_on = (
             p.adaptive
             and response is not None
-            and len(history) == history.maxlen
+            and len(history) >= stride
             and self.schedule.adaptivity_allowed(time_in_slot)
         )
         if adaptivity_on:
-            r = self.ssgfpt.deform(self.gains[j], response, ddq_des, history[0])
+            r = self.ssgfpt.deform(self.gains[j], response, ddq_des, history[-stride])
+            streak = self._adaptive_streak + 1 if axis == self._previous_axis else 1
         else:
             r = ddq_des
+            streak = 0
+        self._adaptive_streak = streak
+        self._previous_axis = axis
+        if streak >= 2 * stride + 1:
+            contraction = contraction_estimate(
+                r, history[-stride], history[-2 * stride], history[-3 * stride], p.contraction_floor
+            )
+        else:
+            contraction = 0.0
         history.append(r)
 
         torque, saturated = limit_torque(self.model.torque(axis, q[0], dq[0], r), p.Q1_max, t, axis, q[0])
@@ -125,6 +167,7 @@ class ControlLaw:
         out.qN = (nominal[0][0], nominal[1][0], nominal[2][0])
         out.ddq_des = ddq_des
         out.ddq_deformed = r
+        out.contraction = contraction
         out.saturated = saturated
         return out
 
@@ -135,6 +178,8 @@ class ControlLaw:
             "previous_time": self._previous_time,
             "previous_dq": list(self._previous_dq),
             "saturation_count": self.saturation_count,
+            "adaptive_streak": self._adaptive_streak,
+            "previous_axis": self._previous_axis,
         }
 
     def restore(self, snapshot: dict) -> None:
@@ -143,6 +188,8 @@ class ControlLaw:
         self._previous_time = snapshot["previous_time"]
         self._previous_dq = tuple(snapshot["previous_dq"])
         self.saturation_count = snapshot["saturation_count"]
+        self._adaptive_streak = snapshot["adaptive_streak"]
+        self._previous_axis = snapshot["previous_axis"]
 
 
 def check_finite(t: float, q: tuple, dq: tuple, ddq: tuple) -> None:

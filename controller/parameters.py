@@ -86,6 +86,9 @@ class ControllerParameters(Validated):
         False, "observe the response as the backward difference of the velocity; ddq inputs ignored"
     )
     Q1_max: float = _param(1000.0, "saturation of |Q1|", "N.m", TUNABLE)
+    contraction_floor: float = _param(
+        1e-9, "second differences of r up to this size give no contraction estimate (output 0)"
+    )
     qN1_offset: float = _param(0.0, "nominal q1: offset", "rad")
     qN1_amp: float = _param(0.4, "nominal q1: amplitude", "rad")
     qN1_omega: float = _param(0.8, "nominal q1: angular frequency", "rad/s")
@@ -113,6 +116,7 @@ class ControllerParameters(Validated):
         for name in ("Lambda", "Kc", "Dc", "Jc", "slot1", "slot2", "slot3", "M_a", "L_a", "m_a", "Theta_a", "Q1_max"):
             check(name, getattr(self, name) > 0.0, "> 0")
         check("tau_na", self.tau_na >= 0.0, ">= 0")
+        check("contraction_floor", self.contraction_floor >= 0.0, ">= 0")
         for name in ("slot1", "slot2", "slot3"):
             check(name, getattr(self, name) >= self.tau_na, f">= tau_na = {self.tau_na!r}")
         check("response_delay", 0 <= self.response_delay <= 1000, "in 0..1000")

@@ -64,3 +64,12 @@ def native_host(tmp_path_factory) -> Path:
     completed = subprocess.run(command, capture_output=True, text=True)
     assert completed.returncode == 0, completed.stderr
     return binary
+
+
+@pytest.fixture(scope="session")
+def reproduction(system_file, tmp_path_factory):
+    """``tora-cosim reproduce`` of every scenario, 30 s each: (results folder, metrics per scenario)."""
+    from orchestrator.tora.reproduce import reproduce
+
+    out = tmp_path_factory.mktemp("results")
+    return out, reproduce(out, 30.0, system_file, progress=False)

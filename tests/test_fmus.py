@@ -59,7 +59,8 @@ def test_interfaces_follow_design_md(built):
     assert controller["active_axis"].type == "Integer" and controller["adaptivity_on"].type == "Boolean"
     assert controller["response_delay"].type == "Integer" and controller["adaptive"].type == "Boolean"
     outputs = {n for n, v in controller.items() if v.causality == "output"}
-    assert outputs == {"Q1", "active_axis", "adaptivity_on", "qN1", "qN2", "qN3", "ddq_des", "ddq_deformed"}
+    assert outputs == {"Q1", "active_axis", "adaptivity_on", "qN1", "qN2", "qN3", "ddq_des", "ddq_deformed",
+                       "contraction"}
 
 
 def test_plant_free_response_under_constant_torque_matches_an_independent_solution(built):

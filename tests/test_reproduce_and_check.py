@@ -9,14 +9,13 @@ from orchestrator.api import simulate
 from orchestrator.check import check_result
 from orchestrator.tora.cli import main
 from orchestrator.tora.references import default_references
-from orchestrator.tora.reproduce import reproduce
 
 
 @pytest.fixture(scope="module")
-def reproduced(system_file, tmp_path_factory):
-    out = tmp_path_factory.mktemp("results")
-    metrics = reproduce(out, 30.0, system_file, progress=False)
-    return out, metrics
+def reproduced(reproduction):
+    """The default scenario of the session's reproduction (the committed references are its runs)."""
+    out, results = reproduction
+    return out / "independent", results["independent"]
 
 
 def test_reproduce_writes_every_artifact(reproduced):
@@ -24,10 +23,10 @@ def test_reproduce_writes_every_artifact(reproduced):
     for name in ("non_adaptive.csv", "adaptive.csv", "metrics.json", "summary.md"):
         assert (out / name).exists(), name
     figures = sorted(p.name for p in out.glob("fig*.png"))
-    assert len(figures) == 10 and figures[0].startswith("fig03") and figures[-1].startswith("fig12")
+    assert [name[:5] for name in figures] == [f"fig{number:02d}" for number in range(1, 16)]
     assert all((out / f).stat().st_size > 20_000 for f in figures)
     assert json.loads((out / "metrics.json").read_text())["modes"].keys() == {"non_adaptive", "adaptive"}
-    assert "| adaptive | q2 |" in (out / "summary.md").read_text()
+    assert "| adaptive | q2 |" in (out.parent / "summary.md").read_text()
 
 
 def test_adaptive_run_tracks_far_better_in_its_own_slots(reproduced):

@@ -47,6 +47,7 @@ OUTPUTS = [
     ("qN3", Real, "nominal q3 at the cycle time", "m", 0.0),
     ("ddq_des", Real, "desired acceleration of the active axis, eq. (8c)", "", 0.0),
     ("ddq_deformed", Real, "deformed input r_k of eq. (2)", "", 0.0),
+    ("contraction", Real, "observed contraction of the SSGFPT iteration (0: no estimate this cycle)", "", 0.0),
 ]
 
 
@@ -152,6 +153,7 @@ class SsgfptController(FastRealAccess, Fmi2Slave):
         self.qN1, self.qN2, self.qN3 = result.qN
         self.ddq_des = result.ddq_des
         self.ddq_deformed = result.ddq_deformed
+        self.contraction = result.contraction
 
     # -- FMU state (canGetAndSetFMUstate, canSerializeFMUstate) ------------------------
     def _get_fmu_state(self):

@@ -100,20 +100,38 @@ def _assignments(args) -> dict[str, str]:
 def _add_reproduce(sub) -> None:
     p = sub.add_parser("reproduce", help="the paper's experiment: non-adaptive vs adaptive, figures and metrics")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results/)")
-    p.add_argument("--stop-time", type=float, default=DEFAULT_STOP_TIME,
-                   help=f"stop time in s (default: {DEFAULT_STOP_TIME:g})")
+    p.add_argument("--stop-time", type=float, default=None,
+                   help=f"stop time in s (default: {DEFAULT_STOP_TIME:g}; for the stability map: its own, shorter)")
     p.add_argument("--system", type=Path, help="SSP file (default: build/ToraClosedLoop.ssp, built if missing)")
     p.add_argument("--set", dest="assignments", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
-                   help="change the scenario for both runs (repeatable)")
+                   help="change every run, on top of the scenario's nominal motions (repeatable)")
+    p.add_argument("--scenario", help="run only this scenario (default: all; see docs/design.md section 5)")
+    p.add_argument("--stability-map", action="store_true",
+                   help="instead: the stability map, a grid of Ac x model-error factor run on Dask")
+    p.add_argument("--map-axis", type=int, default=2, help="axis whose Ac the map varies (default: 2)")
+    p.add_argument("--map-gains", default=None, metavar="START:STOP:COUNT", help="Ac values of the map")
+    p.add_argument("--map-factors", default=None, metavar="START:STOP:COUNT",
+                   help="model-error factors of the map (approximate = factor x exact parameters)")
+    p.add_argument("--workers", type=int, default=None, help="Dask workers of the map (default: one per core)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     p.set_defaults(handler=_reproduce)
 
 
 def _reproduce(args) -> int:
+    if args.stability_map:
+        from .stability import stability_map_and_report
+
+        print(stability_map_and_report(
+            args.out, system=args.system, axis=args.map_axis, gains=args.map_gains, factors=args.map_factors,
+            stop_time=args.stop_time, workers=args.workers, scenario=args.scenario or "independent",
+            parameters=_assignments(args), progress=not args.no_progress,
+        ))
+        return 0
     from .reproduce import reproduce_and_report
 
-    print(reproduce_and_report(args.out, args.stop_time, args.system, _assignments(args),
-                               progress=not args.no_progress))
+    stop_time = DEFAULT_STOP_TIME if args.stop_time is None else args.stop_time
+    print(reproduce_and_report(args.out, stop_time, args.system, _assignments(args),
+                               progress=not args.no_progress, scenario=args.scenario))
     return 0
 
 
@@ -153,13 +171,30 @@ def _references(args) -> int:
     return 0
 
 
+def _add_plot(sub) -> None:
+    p = sub.add_parser("plot", help="draw a result CSV (of 'run', 'reproduce' or 'fmpy simulate') to PNG or PDF")
+    p.add_argument("result", type=Path, help="result CSV")
+    p.add_argument("--columns", nargs="+", default=[], metavar="COLUMN",
+                   help="columns to draw, one panel each (instance.variable, or a variable name only one column has;"
+                        " default for a TORA run: q1..q3 with their nominals, and Q1)")
+    p.add_argument("--out", type=Path, default=None, help="FILE.png or FILE.pdf (default: the CSV's name with .png)")
+    p.set_defaults(handler=_plot)
+
+
+def _plot(args) -> int:
+    from .plot import plot_result
+
+    print(plot_result(args.result, args.columns, args.out))
+    return 0
+
+
 def _add_sweep(sub) -> None:
     from .sweep.command import add_subcommand
 
     add_subcommand(sub)
 
 
-COMMANDS: list[Callable] = [_add_build, _add_run, _add_reproduce, _add_check, _add_references, _add_sweep]
+COMMANDS: list[Callable] = [_add_build, _add_run, _add_reproduce, _add_check, _add_references, _add_plot, _add_sweep]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,7 +1,10 @@
-"""Reproduce the paper's section 4: the same time-shared task without and with SSGFPT.
+"""Reproduce the paper's section 4: the same time-shared task without and with SSGFPT,
+in every named scenario (:mod:`.scenarios`), into ``results/<scenario>/``.
 
-Both runs go through the FMUs and the master; the metrics and the figures are
-computed from the CSV files the runs write.
+All runs go through the FMUs and the master; metrics, claims and figures are computed
+from the CSV files the runs write.  A scenario's report is assembled from parts
+(:data:`REPORT_PARTS`): each part adds entries to its metrics.json and sections to
+the summary, so another comparison can join as one more part.
 """
 
 from __future__ import annotations
@@ -9,19 +12,77 @@ from __future__ import annotations
 import json
 import os
 import time as clock
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 import pandas as pd
 
 from ..observers import StopOnSignal
 from ..protocol import steps_between
 from .api import default_system, simulate
-from .constants import AXES, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODE_PARAMETER, MODES, UNITS
-from .figures import write_figures
-from .metrics import axis_metrics, cycle_table
+from .claims import claims
+from .constants import AXES, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODE_PARAMETER, MODES
+from .metrics import CycleTable, axis_metrics, contraction_metrics, cycle_table, torque_metrics
+from .provenance import provenance, resolved_parameters
+from .report import summary_markdown
+from .scenarios import Scenario, selected_scenarios
 
-__all__ = ["reproduce", "reproduce_and_report", "scenario_metrics", "summary_markdown"]
+__all__ = ["REPORT_PARTS", "ScenarioRun", "reproduce", "reproduce_and_report", "scenario_metrics"]
+
+ALGORITHM = "gauss-seidel"
+
+
+@dataclass
+class ScenarioRun:
+    """One scenario's runs, as the report parts see them."""
+
+    scenario: Scenario
+    out_dir: Path
+    system: Path
+    stop_time: float
+    parameters: dict[str, object]  # the scenario's overrides with --set on top
+    tables: dict[str, CycleTable]
+    wall_times: dict[str, float]
+    metrics: dict = field(default_factory=dict)
+
+
+def _tracking_part(run: ScenarioRun) -> None:
+    run.metrics.update(scenario_metrics(run.tables, run.wall_times))
+
+
+def _claims_part(run: ScenarioRun) -> None:
+    run.metrics["claims"] = claims(run.metrics["modes"])
+
+
+def _contradiction_part(run: ScenarioRun) -> None:
+    """How far the nominal motions are from what the conservation laws allow from rest
+    (q2 = -q1, q3 = -mL sin q1/(m+M)), measured on the motions themselves."""
+    import numpy as np
+
+    plant = resolved_parameters(run.system, run.parameters).get("plant", {})
+    table = run.tables["adaptive"]
+    coupling = plant["m"] * plant["L"] / (plant["m"] + plant["M"])
+    run.metrics["contradiction"] = {
+        "dial_max_abs_qN1_plus_qN2_rad": float(np.max(np.abs(table.qN[1] + table.qN[2]))),
+        "cart_max_abs_qN3_plus_mL_sin_qN1_over_m_plus_M_m": float(
+            np.max(np.abs(table.qN[3] + coupling * np.sin(table.qN[1])))),
+    }
+
+
+def _provenance_part(run: ScenarioRun) -> None:
+    run.metrics["provenance"] = provenance(
+        run.system, scenario=run.scenario.name, step_size=DEFAULT_STEP_SIZE, stop_time=run.stop_time,
+        algorithm=ALGORITHM, parameters=run.parameters,
+    )
+    run.metrics["scenario"] = {"name": run.scenario.name, "shows": run.scenario.shows,
+                               "cannot_show": run.scenario.cannot_show}
+
+
+#: The parts of a scenario's report, in order (each fills ``run.metrics``).
+REPORT_PARTS: list[Callable[[ScenarioRun], None]] = [_tracking_part, _claims_part, _contradiction_part,
+                                                     _provenance_part]
+
 
 def reproduce(
     out_dir: Path = Path("results"),
@@ -31,50 +92,80 @@ def reproduce(
     progress: bool = True,
     observers: Sequence = (),
     workers: int = 2,
-) -> dict:
-    """Run both modes, write CSVs, figures, metrics.json and summary.md into out_dir.
+    scenario: str | None = None,
+) -> dict[str, dict]:
+    """Run every scenario (or the one named) in both modes; write per scenario the
+    CSVs, figures and metrics.json into out_dir/<scenario>/, and out_dir/summary.md.
+    ``parameters`` (--set) apply on top of each scenario's overrides.
 
-    With ``workers`` > 1 the two runs, and then the figures, go to that many worker
-    processes (the machine has cores to spare; each run is single-threaded Python);
-    ``observers`` then watch nothing but the progress, since the steps happen
-    elsewhere.  With 1 everything runs here, observers included.
+    With ``workers`` > 1 the runs, and then the figures, go to that many worker
+    processes (each run is single-threaded); ``observers`` then watch nothing but the
+    progress, since the steps happen elsewhere.  With 1 everything runs here.
+    Returns scenario name -> its metrics.
     """
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     system = Path(system) if system is not None else default_system()
-    runs = {
-        mode: dict(
-            system=system,
-            stop_time=stop_time,
-            parameters={**(parameters or {}), MODE_PARAMETER: adaptive},
-            output=out_dir / f"{mode}.csv",
-        )
-        for mode, adaptive in MODES.items()
-    }
+    chosen = selected_scenarios(scenario)
+    runs, settings = {}, {}
+    for case in chosen:
+        folder = out_dir / case.name
+        folder.mkdir(parents=True, exist_ok=True)
+        settings[case.name] = {**case.overrides, **(parameters or {})}
+        for mode, adaptive in MODES.items():
+            runs[f"{case.name}/{mode}"] = dict(
+                system=system, stop_time=stop_time, step_size=DEFAULT_STEP_SIZE, algorithm=ALGORITHM,
+                parameters={**settings[case.name], MODE_PARAMETER: adaptive}, output=folder / f"{mode}.csv",
+            )
     if workers > 1:
         wall_times = _run_in_workers(runs, workers, progress, observers)
     else:
         wall_times = {}
-        for mode, run in runs.items():
+        for label, run in runs.items():
             began = clock.perf_counter()
-            simulate(**run, record=False, progress=progress, progress_label=f"{mode:>12} ", observers=observers)
-            wall_times[mode] = clock.perf_counter() - began
-    frames = {mode: pd.read_csv(out_dir / f"{mode}.csv") for mode in MODES}
-    metrics = scenario_metrics(frames, wall_times)
-    metrics["scenario"] = {
-        "system": str(system),
-        "stop_time": stop_time,
-        "parameters": {k: str(v) for k, v in (parameters or {}).items()},
-    }
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    (out_dir / "summary.md").write_text(summary_markdown(metrics))
-    if workers > 1:
-        figures = _figures_in_workers(out_dir, workers)
-    else:
-        tables = {mode: cycle_table(frame) for mode, frame in frames.items()}
-        figures = write_figures(tables["non_adaptive"], tables["adaptive"], out_dir)
-    metrics["figures"] = [str(p) for p in figures]
-    return metrics
+            simulate(**run, record=False, progress=progress, progress_label=f"{label:>28} ", observers=observers)
+            wall_times[label] = clock.perf_counter() - began
+    results: dict[str, dict] = {}
+    scenario_runs = []
+    for case in chosen:
+        folder = out_dir / case.name
+        tables = {mode: cycle_table(pd.read_csv(folder / f"{mode}.csv")) for mode in MODES}
+        run = ScenarioRun(case, folder, system, stop_time, settings[case.name], tables,
+                          {mode: wall_times.get(f"{case.name}/{mode}") for mode in MODES})
+        for part in REPORT_PARTS:
+            part(run)
+        scenario_runs.append(run)
+    figures = _draw_figures([(run.out_dir, run.parameters) for run in scenario_runs], system, workers)
+    for run in scenario_runs:
+        run.metrics["figures"] = [str(p) for p in figures if p.parent == run.out_dir]
+        (run.out_dir / "metrics.json").write_text(json.dumps(run.metrics, indent=2) + "\n")
+        results[run.scenario.name] = run.metrics
+    (out_dir / "summary.md").write_text(summary_markdown(results))
+    return results
+
+
+def scenario_metrics(tables: Mapping[str, CycleTable], wall_times: Mapping[str, float | None]) -> dict:
+    """Per mode and axis figures of merit; the non-adaptive run is measured on the
+    adaptive run's adaptive cycles, so both are judged on the same steps."""
+    adaptive_steps = tables["adaptive"].adaptivity_on
+    result: dict = {"modes": {}}
+    for mode, table in tables.items():
+        result["modes"][mode] = {
+            "wall_time_s": wall_times.get(mode),
+            "torque": torque_metrics(table),
+            "axes": {f"q{axis}": {**axis_metrics(table, axis, adaptive_steps), **contraction_metrics(table, axis)}
+                     for axis in AXES},
+        }
+    ratios = {}
+    for axis in AXES:
+        name = f"q{axis}"
+        na, ad = (result["modes"][m]["axes"][name] for m in ("non_adaptive", "adaptive"))
+        ratios[name] = {
+            key: (na[key] / ad[key] if ad[key] else float("inf"))
+            for key in ("rms_own_slots", "rms_whole_run", "max_slot_end_error", "acceleration_rms",
+                        "acceleration_median_abs")
+        }
+    result["improvement_non_adaptive_over_adaptive"] = ratios
+    return result
 
 
 def _context():
@@ -102,7 +193,7 @@ def _adopt_counters(shared) -> None:
 
 
 def _run_in_workers(runs: dict, workers: int, progress: bool, observers: Sequence) -> dict[str, float]:
-    """Both runs in worker processes, with one progress line for both.
+    """All runs in worker processes, with one progress line for them.
 
     Ctrl-C reaches the workers too (same process group); each stops between two
     steps.  A signal only the parent received (e.g. SIGTERM) stops the workers the
@@ -114,16 +205,16 @@ def _run_in_workers(runs: dict, workers: int, progress: bool, observers: Sequenc
     from ..observers import MultiProgress
 
     counters = _context().Array("q", len(runs))
-    total = max(steps_between(0.0, run["stop_time"], DEFAULT_STEP_SIZE) for run in runs.values())
+    total = max(steps_between(0.0, run["stop_time"], run["step_size"]) for run in runs.values())
     display = MultiProgress(list(runs), total) if progress else None
     guards = [o for o in observers if hasattr(o, "received")]
     with _pool(workers, counters) as pool:
-        futures = {mode: pool.submit(_run_one, run, slot) for slot, (mode, run) in enumerate(runs.items())}
+        futures = {label: pool.submit(_run_one, run, slot) for slot, (label, run) in enumerate(runs.items())}
         pending = set(futures.values())
         while pending:
             _, pending = wait(pending, timeout=0.1)
             if display is not None:
-                display.draw({mode: counters[slot] for slot, mode in enumerate(runs)})
+                display.draw({label: counters[slot] for slot, label in enumerate(runs)})
             if any(guard.received is not None for guard in guards):
                 for process in list(pool._processes.values()):
                     os.kill(process.pid, signal.SIGINT)
@@ -131,7 +222,7 @@ def _run_in_workers(runs: dict, workers: int, progress: bool, observers: Sequenc
                 break
         if display is not None:
             display.close()
-        return {mode: future.result() for mode, future in futures.items()}
+        return {label: future.result() for label, future in futures.items()}
 
 
 def _run_one(run: dict, slot: int) -> float:
@@ -144,90 +235,29 @@ def _run_one(run: dict, slot: int) -> float:
     return clock.perf_counter() - began
 
 
-def _figures_in_workers(out_dir: Path, workers: int) -> list[Path]:
-    from .figures import FIGURES
+def _draw_figures(folders: list[tuple[Path, dict]], system: Path, workers: int) -> list[Path]:
+    """Every figure of every scenario folder (with its parameters), shared out over the workers."""
+    from .figures import draw_jobs, figure_jobs
 
-    names = [name for name, _, _ in FIGURES]
-    shares = [names[i::workers] for i in range(workers)]
+    jobs = [job for folder, parameters in folders for job in figure_jobs(folder, system, parameters)]
+    if workers <= 1:
+        return draw_jobs(jobs)
+    # Dealt round-robin: the shares take about as long as each other.
+    shares = [jobs[i::workers] for i in range(workers)]
     with _pool(workers) as pool:
-        parts = list(pool.map(_draw_share, [out_dir] * workers, shares))
-    drawn = {p.name: p for part in parts for p in part}
-    return [drawn[name] for name in names]
-
-
-def _draw_share(out_dir: Path, names: list[str]) -> list[Path]:
-    tables = {mode: cycle_table(pd.read_csv(out_dir / f"{mode}.csv")) for mode in MODES}
-    return write_figures(tables["non_adaptive"], tables["adaptive"], out_dir, only=names)
-
-
-def scenario_metrics(frames: Mapping[str, pd.DataFrame], wall_times: Mapping[str, float]) -> dict:
-    """Per mode and axis figures of merit; the non-adaptive run is measured on the
-    adaptive run's adaptive cycles, so both are judged on the same steps."""
-    tables = {mode: cycle_table(frame) for mode, frame in frames.items()}
-    adaptive_steps = tables["adaptive"].adaptivity_on
-    result: dict = {"modes": {}}
-    for mode, table in tables.items():
-        result["modes"][mode] = {
-            "wall_time_s": wall_times.get(mode),
-            "axes": {f"q{axis}": axis_metrics(table, axis, adaptive_steps) for axis in AXES},
-        }
-    ratios = {}
-    for axis in AXES:
-        name = f"q{axis}"
-        na, ad = (result["modes"][m]["axes"][name] for m in ("non_adaptive", "adaptive"))
-        ratios[name] = {
-            key: (na[key] / ad[key] if ad[key] else float("inf"))
-            for key in ("rms_own_slots", "max_slot_end_error", "acceleration_rms", "acceleration_median_abs")
-        }
-    result["improvement_non_adaptive_over_adaptive"] = ratios
-    return result
-
-
-def summary_markdown(metrics: dict) -> str:
-    """A Markdown table of the metrics, one row per mode and axis."""
-    units = {f"q{axis}": unit for axis, unit in UNITS.items()}
-    lines = [
-        "# SSGFPT reproduction: non-adaptive vs adaptive",
-        "",
-        "Errors e_i = qN_i - q_i per control cycle. 'Own slots': the cycles in which the axis",
-        "is controlled. 'Slot end': the last cycle of each of the axis's slots. Acceleration",
-        "RMS and median: realized minus desired acceleration over the cycles where the axis is",
-        "controlled and adaptivity is on (the same cycles for the non-adaptive run). The RMS is",
-        "dominated by the first adaptive cycles of each slot, where the deformation is still",
-        "converging; the median shows the steady tracking of the desired acceleration.",
-        "",
-        "| mode | axis | RMS own slots | RMS whole run | max slot-end error | acceleration RMS | acceleration median | wall time [s] |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for mode, data in metrics["modes"].items():
-        for axis, m in data["axes"].items():
-            lines.append(
-                f"| {mode.replace('_', '-')} | {axis} | {m['rms_own_slots']:.3e} {units[axis]} "
-                f"| {m['rms_whole_run']:.3e} {units[axis]} | {m['max_slot_end_error']:.3e} {units[axis]} "
-                f"| {m['acceleration_rms']:.3e} | {m['acceleration_median_abs']:.3e} | {data['wall_time_s']:.2f} |"
-            )
-    lines += [
-        "",
-        "| axis | RMS own slots ratio | slot-end error ratio | acceleration RMS ratio | acceleration median ratio |",
-        "|---|---|---|---|---|",
-    ]
-    for axis, r in metrics["improvement_non_adaptive_over_adaptive"].items():
-        lines.append(
-            f"| {axis} | {r['rms_own_slots']:.1f}x | {r['max_slot_end_error']:.1f}x | {r['acceleration_rms']:.1f}x "
-            f"| {r['acceleration_median_abs']:.1f}x |"
-        )
-    lines.append("")
-    lines.append("Ratios: non-adaptive divided by adaptive (larger means SSGFPT helps more).")
-    return "\n".join(lines) + "\n"
+        parts = list(pool.map(draw_jobs, shares))
+    return [path for part in parts for path in part]
 
 
 def reproduce_and_report(
-    out_dir: Path, stop_time: float, system: Path | None, parameters: Mapping[str, object], progress: bool = True
+    out_dir: Path, stop_time: float, system: Path | None, parameters: Mapping[str, object], progress: bool = True,
+    scenario: str | None = None,
 ) -> str:
     """``tora-cosim reproduce``: run it (Ctrl-C and SIGTERM stop it cleanly) and return
     the summary to print."""
     with StopOnSignal() as guard:
-        metrics = reproduce(out_dir, stop_time, system, parameters, progress=progress, observers=[guard])
+        results = reproduce(out_dir, stop_time, system, parameters, progress=progress, observers=[guard],
+                            scenario=scenario)
     summary = (Path(out_dir) / "summary.md").read_text().strip()
-    return (f"{summary}\n\nwritten to {out_dir}/: {', '.join(f'{mode}.csv' for mode in MODES)}, metrics.json, "
-            f"summary.md, {len(metrics['figures'])} figures (fig03..fig12)")
+    written = ", ".join(f"{name}/ ({len(metrics['figures'])} figure files)" for name, metrics in results.items())
+    return f"{summary}\n\nwritten to {out_dir}/: summary.md, {written}"

@@ -64,9 +64,14 @@ def summary(system, algorithm: str, tracking, wall: float, output: Path) -> str:
         f"algorithm   {algorithm}, {tracking.steps} steps to t = {tracking.last_time:g} s",
     ]
     errors = tracking.rms()
+    ends = tracking.slot_end_errors() or {}
     if errors is not None:
-        lines.append("RMS tracking error over the run (qN_i - q_i):")
-        lines.extend(f"  q{axis}  {value:.6g} {UNITS[axis]}" for axis, value in errors.items())
+        lines.append("tracking error e_i = qN_i - q_i   RMS over the run   |e_i| at slot ends: max, last (slots)")
+        for axis, value in errors.items():
+            end = ends.get(axis)
+            at_ends = (f"{end['max']:.3g}, {end['last']:.3g} {UNITS[axis]} ({end['slots']})" if end
+                       else "no slot of this axis")
+            lines.append(f"  q{axis}  {value:>12.6g} {UNITS[axis]:<3}     {at_ends}")
     factor = simulated / wall if wall > 0 else float("inf")
     lines.append(f"wall time   {wall:.3f} s with loading the FMUs (real-time factor {factor:.1f}x)")
     lines.append(f"results     {output}")
