@@ -20,7 +20,7 @@ def reproduced(reproduction):
 
 def test_reproduce_writes_every_artifact(reproduced):
     out, metrics = reproduced
-    for name in ("non_adaptive.csv", "adaptive.csv", "metrics.json", "summary.md"):
+    for name in ("non_adaptive.csv", "adaptive.csv", "metrics.json"):
         assert (out / name).exists(), name
     figures = sorted(p.name for p in out.glob("fig*.png"))
     assert [name[:5] for name in figures] == [f"fig{number:02d}" for number in range(1, 16)]

@@ -21,6 +21,7 @@ __all__ = [
     "axis_metrics",
     "contraction_metrics",
     "cycle_table",
+    "error_extremes",
     "rms",
     "slot_ends",
     "slot_starts",
@@ -113,6 +114,16 @@ def torque_metrics(table: CycleTable) -> dict[str, float]:
     return {"peak_abs": float(np.max(np.abs(table.Q1))) if table.Q1.size else float("nan"), "rms": rms(table.Q1)}
 
 
+def error_extremes(table: CycleTable, axis: int) -> dict[str, float]:
+    """The median |e_i| at the ends of axis i's slots and the largest |e_i| of the run."""
+    error = np.abs(table.error(axis))
+    ends = slot_ends(table.active_axis == axis)
+    return {
+        "median_slot_end_error": float(np.median(error[ends])) if ends.size else float("nan"),
+        "max_abs_error": float(np.max(error)) if error.size else float("nan"),
+    }
+
+
 def contraction_metrics(table: CycleTable, axis: int) -> dict[str, float]:
     """The controller's contraction estimate over the axis's cycles where it is given
     (non-zero): its median, and the share of those cycles where it is negative (the
@@ -133,9 +144,7 @@ def axis_metrics(table: CycleTable, axis: int, adaptive_steps: np.ndarray | None
 
     * ``rms_own_slots``: RMS of e_i over the cycles where axis i is controlled;
     * ``rms_whole_run``: RMS of e_i over all cycles;
-    * ``max_slot_end_error``, ``median_slot_end_error``: max and median |e_i| at the
-      last cycle of each of axis i's slots;
-    * ``max_abs_error``: max |e_i| over all cycles;
+    * ``max_slot_end_error``: max |e_i| at the last cycle of each of axis i's slots;
     * ``acceleration_rms``: RMS of (realized - desired) acceleration of axis i over
       the cycles where it is controlled and adaptivity is on; ``adaptive_steps``
       gives those cycles explicitly (for a non-adaptive run: the adaptive run's);
@@ -151,8 +160,6 @@ def axis_metrics(table: CycleTable, axis: int, adaptive_steps: np.ndarray | None
         "rms_own_slots": rms(error[own]),
         "rms_whole_run": rms(error),
         "max_slot_end_error": float(np.max(np.abs(error[ends]))) if ends.size else float("nan"),
-        "median_slot_end_error": float(np.median(np.abs(error[ends]))) if ends.size else float("nan"),
-        "max_abs_error": float(np.max(np.abs(error))) if error.size else float("nan"),
         "acceleration_rms": rms(mismatch),
         "acceleration_median_abs": float(np.median(np.abs(mismatch))) if mismatch.size else float("nan"),
         "slots": int(ends.size),

@@ -23,7 +23,7 @@ from ..protocol import steps_between
 from .api import default_system, simulate
 from .claims import claims
 from .constants import AXES, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODE_PARAMETER, MODES
-from .metrics import CycleTable, axis_metrics, contraction_metrics, cycle_table, torque_metrics
+from .metrics import CycleTable, axis_metrics, contraction_metrics, cycle_table, error_extremes, torque_metrics
 from .provenance import provenance, resolved_parameters
 from .report import summary_markdown
 from .scenarios import Scenario, selected_scenarios
@@ -152,7 +152,8 @@ def scenario_metrics(tables: Mapping[str, CycleTable], wall_times: Mapping[str, 
         result["modes"][mode] = {
             "wall_time_s": wall_times.get(mode),
             "torque": torque_metrics(table),
-            "axes": {f"q{axis}": {**axis_metrics(table, axis, adaptive_steps), **contraction_metrics(table, axis)}
+            "axes": {f"q{axis}": {**axis_metrics(table, axis, adaptive_steps), **error_extremes(table, axis),
+                                  **contraction_metrics(table, axis)}
                      for axis in AXES},
         }
     ratios = {}

@@ -66,7 +66,7 @@ def summary(system, algorithm: str, tracking, wall: float, output: Path) -> str:
     errors = tracking.rms()
     ends = tracking.slot_end_errors() or {}
     if errors is not None:
-        lines.append("tracking error e_i = qN_i - q_i   RMS over the run   |e_i| at slot ends: max, last (slots)")
+        lines.append("RMS tracking error over the run (e_i = qN_i - q_i), and |e_i| at slot ends: max, last (slots)")
         for axis, value in errors.items():
             end = ends.get(axis)
             at_ends = (f"{end['max']:.3g}, {end['last']:.3g} {UNITS[axis]} ({end['slots']})" if end
