@@ -109,7 +109,8 @@ def _add_reproduce(sub) -> None:
     p.add_argument("--stability-map", action="store_true",
                    help="instead: the stability map, a grid of Ac x model-error factor run on Dask")
     p.add_argument("--map-axis", type=int, default=2, help="axis whose Ac the map varies (default: 2)")
-    p.add_argument("--map-gains", default=None, metavar="START:STOP:COUNT", help="Ac values of the map")
+    p.add_argument("--map-gains", default=None, metavar="START:STOP:COUNT",
+                   help="Ac values of the map (negative: write --map-gains=-3:-0.5:6)")
     p.add_argument("--map-factors", default=None, metavar="START:STOP:COUNT",
                    help="model-error factors of the map (approximate = factor x exact parameters)")
     p.add_argument("--workers", type=int, default=None, help="Dask workers of the map (default: one per core)")
