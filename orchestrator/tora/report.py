@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from .claims import CLAIM_IDS, TEN
+from .claims import TEN
 from .constants import ACCELERATION_UNITS, UNITS
 
 __all__ = ["summary_markdown"]
@@ -35,12 +35,17 @@ def _fmt(value: float, unit: str = "") -> str:
 
 
 def _claims_table(results: Mapping[str, dict]) -> list[str]:
+    """Every claim id of any scenario, in first-seen order (a part may add claims)."""
     names = list(results)
     lines = ["| claim | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-    for claim_id in CLAIM_IDS:
+    ids = list(dict.fromkeys(claim["id"] for name in names for claim in results[name]["claims"]))
+    for claim_id in ids:
         cells = []
         for name in names:
-            claim = next(c for c in results[name]["claims"] if c["id"] == claim_id)
+            claim = next((c for c in results[name]["claims"] if c["id"] == claim_id), None)
+            if claim is None:
+                cells.append("not measured")
+                continue
             cells.append(f"{'**holds**' if claim['holds'] else '**does not hold**'}: {claim['summary']}")
         lines.append(f"| `{claim_id}` | " + " | ".join(cells) + " |")
     return lines
@@ -81,7 +86,8 @@ def _failures(name: str, metrics: dict) -> list[str]:
     for claim in metrics["claims"]:
         if claim["holds"]:
             continue
-        reason = REASONS[claim["id"]].format(
+        reason = claim.get("why") or REASONS.get(claim["id"], "see the measured figures")
+        reason = reason.format(
             dial=contradiction.get("dial_max_abs_qN1_plus_qN2_rad", float("nan")),
             cart=contradiction.get("cart_max_abs_qN3_plus_mL_sin_qN1_over_m_plus_M_m", float("nan")),
         )
@@ -90,8 +96,9 @@ def _failures(name: str, metrics: dict) -> list[str]:
     return lines
 
 
-def summary_markdown(results: Mapping[str, dict]) -> str:
-    """The whole summary of a reproduction (scenario name -> its metrics)."""
+def summary_markdown(results: Mapping[str, dict], sections: Mapping[str, list[str]] | None = None) -> str:
+    """The whole summary of a reproduction (scenario name -> its metrics); ``sections``
+    (scenario name -> Markdown lines) follow that scenario's tables."""
     lines = [
         "# SSGFPT reproduction: the paper's claims, measured",
         "",
@@ -121,5 +128,6 @@ def summary_markdown(results: Mapping[str, dict]) -> str:
             "",
             *_torque_table(metrics),
             "",
+            *(sections or {}).get(name, []),
         ]
     return "\n".join(lines)

@@ -3,8 +3,11 @@ in every named scenario (:mod:`.scenarios`), into ``results/<scenario>/``.
 
 All runs go through the FMUs and the master; metrics, claims and figures are computed
 from the CSV files the runs write.  A scenario's report is assembled from parts
-(:data:`REPORT_PARTS`): each part adds entries to its metrics.json and sections to
-the summary, so another comparison can join as one more part.
+(:data:`REPORT_PARTS`), each called with the scenario's :class:`ScenarioRun`: a part
+adds entries to ``run.metrics`` (metrics.json; a claim appended to
+``run.metrics["claims"]`` joins the summary's claims table, its ``"why"`` explains a
+failure) and Markdown lines to ``run.sections`` (they follow the scenario's tables in
+summary.md), so another comparison joins as one more part.
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ class ScenarioRun:
     tables: dict[str, CycleTable]
     wall_times: dict[str, float]
     metrics: dict = field(default_factory=dict)
+    sections: list[str] = field(default_factory=list)  # Markdown lines for summary.md
 
 
 def _tracking_part(run: ScenarioRun) -> None:
@@ -139,7 +143,8 @@ def reproduce(
         run.metrics["figures"] = [str(p) for p in figures if p.parent == run.out_dir]
         (run.out_dir / "metrics.json").write_text(json.dumps(run.metrics, indent=2) + "\n")
         results[run.scenario.name] = run.metrics
-    (out_dir / "summary.md").write_text(summary_markdown(results))
+    sections = {run.scenario.name: run.sections for run in scenario_runs}
+    (out_dir / "summary.md").write_text(summary_markdown(results, sections))
     return results
 
 
