@@ -144,7 +144,8 @@ class ControlLaw:
         )
         if adaptivity_on:
             r = self.ssgfpt.deform(self.gains[j], response, ddq_des, history[-stride])
-            streak = self._adaptive_streak + 1 if axis == self._previous_axis else 1
+            # Capped at 2p + 1: the count only has to reach it.
+            streak = min(self._adaptive_streak + 1, 2 * stride + 1) if axis == self._previous_axis else 1
         else:
             r = ddq_des
             streak = 0

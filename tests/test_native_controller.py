@@ -284,6 +284,7 @@ BAD = [
     {"Ac2": math.inf},
     {"slot1": 0.001},
     {"tau_na": -0.1},
+    {"contraction_floor": -1e-9, "tau_na": -0.1},
     {"response_delay": 1001},
     {"response_delay": -1},
     {"Q1_max": 0.0, "M_a": -7.5},

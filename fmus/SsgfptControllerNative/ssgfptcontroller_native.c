@@ -54,6 +54,7 @@
     X(response_delay, 0, FIXED_INTEGER)    \
     X(acc_from_velocity, 0, FIXED_BOOLEAN) \
     X(Q1_max, 1000.0, TUNABLE)             \
+    X(contraction_floor, 1e-09, FIXED)     \
     X(qN1_offset, 0.0, FIXED)              \
     X(qN1_amp, 0.4, FIXED)                 \
     X(qN1_omega, 0.8, FIXED)               \
@@ -83,7 +84,8 @@
     X(qN2, 0.0, OUTPUT)                    \
     X(qN3, 0.0, OUTPUT)                    \
     X(ddq_des, 0.0, OUTPUT)                \
-    X(ddq_deformed, 0.0, OUTPUT)
+    X(ddq_deformed, 0.0, OUTPUT)           \
+    X(contraction, 0.0, OUTPUT)
 
 enum { MODEL_VARIABLES(AS_ENUM) N_VARIABLES };
 static const char *const VARIABLE_NAMES[N_VARIABLES] = {MODEL_VARIABLES(AS_NAME)};
@@ -274,6 +276,8 @@ static int parameter_problems(const double *values, char *buffer, size_t capacit
         if (!(values[positive[i]] > 0.0))
             add_problem(&p, "%s = %s: must be > 0%s", VARIABLE_NAMES[positive[i]], py_repr(values[positive[i]]).text, "");
     if (!(values[VR_tau_na] >= 0.0)) add_problem(&p, "%s = %s: must be >= 0%s", "tau_na", py_repr(values[VR_tau_na]).text, "");
+    if (!(values[VR_contraction_floor] >= 0.0))
+        add_problem(&p, "%s = %s: must be >= 0%s", "contraction_floor", py_repr(values[VR_contraction_floor]).text, "");
     for (i = 0; i < 3; i++)
         if (!(values[slots[i]] >= values[VR_tau_na]))
             add_problem(&p, "%s = %s: must be >= tau_na = %s", VARIABLE_NAMES[slots[i]], py_repr(values[slots[i]]).text,
@@ -294,8 +298,12 @@ typedef struct {
     Map map;
     double x_star;
     double period, starts[3]; /* RotarySchedule */
-    double history[MAX_RESPONSE_DELAY + 1]; /* deque(maxlen = response_delay + 1) as a ring */
+    /* r_{k-3p} .. r_{k-1}, p = response_delay + 1: deque(maxlen = 3p) as a ring */
+    double history[3 * (MAX_RESPONSE_DELAY + 1)];
     int32_t history_capacity, history_length, history_oldest;
+    int32_t stride;          /* p */
+    int32_t adaptive_streak; /* consecutive adaptive cycles of one axis, capped at 2p + 1 */
+    int32_t previous_axis;   /* the axis of the last cycle, 0 before the first */
     int32_t running;           /* the law exists (initialization has ended) */
     int32_t has_previous_time; /* acc_from_velocity: a previous cycle exists */
     int32_t x_star_previewed;
@@ -344,8 +352,25 @@ static double torque(const double *values, int axis, double q1, double dq1, doub
     return -inertia * acceleration + coupling - gravity;
 }
 
+/* law.contraction_estimate: the ratio of successive second differences of one chain
+ * of eq. (2), in exactly the order of the Python function. */
+static double contraction_estimate(double r, double r_p, double r_2p, double r_3p, double floor_) {
+    double step = r - r_p;
+    double step_p = r_p - r_2p;
+    double step_2p = r_2p - r_3p;
+    double numerator = step - step_p;
+    double denominator = step_p - step_2p;
+    if (fabs(denominator) > floor_) return numerator / denominator;
+    return 0.0;
+}
+
+/* history[-n] of the Python deque: the n-th newest entry (1 <= n <= history_length). */
+static double history_back(const Law *law, int32_t n) {
+    return law->history[(law->history_oldest + law->history_length - n) % law->history_capacity];
+}
+
 static void publish(double *values, double Q1, int axis, int adaptivity_on, const double qN[3], double ddq_des,
-                    double ddq_deformed) {
+                    double ddq_deformed, double contraction) {
     values[VR_Q1] = Q1;
     values[VR_active_axis] = (double)axis;
     values[VR_adaptivity_on] = adaptivity_on ? 1.0 : 0.0;
@@ -354,6 +379,7 @@ static void publish(double *values, double Q1, int axis, int adaptivity_on, cons
     values[VR_qN3] = qN[2];
     values[VR_ddq_des] = ddq_des;
     values[VR_ddq_deformed] = ddq_deformed;
+    values[VR_contraction] = contraction;
 }
 
 /* ---------------------------------------------------------------------------------
@@ -392,7 +418,8 @@ static fmi2Status controller_exit_initialization(Instance *inst) {
     law->starts[0] = 0.0;
     law->starts[1] = values[VR_slot1];
     law->starts[2] = values[VR_slot1] + values[VR_slot2];
-    law->history_capacity = (int32_t)values[VR_response_delay] + 1;
+    law->stride = (int32_t)values[VR_response_delay] + 1;
+    law->history_capacity = 3 * law->stride;
     axis = locate(law, t, &time_in_slot, &error);
     for (i = 0; i < 3; i++) {
         nominal_at(values, i, t, motion, &error);
@@ -405,7 +432,7 @@ static fmi2Status controller_exit_initialization(Instance *inst) {
     law->running = 1;
     law->x_star_previewed = 1;
     values[VR_x_star] = law->x_star;
-    publish(values, 0.0, axis, 0, qN, 0.0, 0.0);
+    publish(values, 0.0, axis, 0, qN, 0.0, 0.0, 0.0);
     return fmi2OK;
 }
 
@@ -445,8 +472,9 @@ static fmi2Status controller_do_step(Instance *inst, double raw_time, double t, 
     const double *q = values + VR_q1, *dq = values + VR_dq1, *ddq = values + VR_ddq1;
     const int from_velocity = values[VR_acc_from_velocity] != 0.0;
     const char *error = NULL;
-    double nominal[3][3], qN[3], time_in_slot, ddq_des, response = 0.0, r, Q1, limit, Lambda, e, de;
+    double nominal[3][3], qN[3], time_in_slot, ddq_des, response = 0.0, r, Q1, limit, Lambda, e, de, contraction;
     int axis, j, i, has_response, adaptivity_on, saturated;
+    int32_t stride = law->stride, streak;
     (void)step;
     if (!isfinite(q[0] + q[1] + q[2] + (dq[0] + dq[1] + dq[2]) + (from_velocity ? 0.0 : ddq[0] + ddq[1] + ddq[2])))
         return reject_non_finite(inst, t, q, from_velocity ? 6 : 9);
@@ -475,16 +503,27 @@ static fmi2Status controller_do_step(Instance *inst, double raw_time, double t, 
         has_response = 1;
         response = ddq[j];
     }
-    adaptivity_on = values[VR_adaptive] != 0.0 && has_response && law->history_length == law->history_capacity &&
+    adaptivity_on = values[VR_adaptive] != 0.0 && has_response && law->history_length >= stride &&
                     time_in_slot >= values[VR_tau_na] - SLOT_TOLERANCE;
     if (adaptivity_on) {
-        /* Ssgfpt.deform, eq. (2): r_k = F(Ac (f - r_des) + x*) + r_{k-1-d} - x* */
+        /* Ssgfpt.deform, eq. (2): r_k = F(Ac (f - r_des) + x*) + r_{k-p} - x*, p = d + 1 */
         double gain = values[VR_Ac1 + j], x_star = law->x_star;
-        double previous = law->history[law->history_oldest];
+        double previous = history_back(law, stride);
         r = map_F(&law->map, gain * (response - ddq_des) + x_star, &error) + previous - x_star;
+        streak = axis == law->previous_axis ? (law->adaptive_streak + 1 < 2 * stride + 1 ? law->adaptive_streak + 1
+                                                                                          : 2 * stride + 1)
+                                            : 1;
     } else {
         r = ddq_des;
+        streak = 0;
     }
+    law->adaptive_streak = streak;
+    law->previous_axis = axis;
+    if (streak >= 2 * stride + 1)
+        contraction = contraction_estimate(r, history_back(law, stride), history_back(law, 2 * stride),
+                                           history_back(law, 3 * stride), values[VR_contraction_floor]);
+    else
+        contraction = 0.0;
     if (law->history_length < law->history_capacity) {
         law->history[(law->history_oldest + law->history_length) % law->history_capacity] = r;
         law->history_length += 1;
@@ -505,7 +544,7 @@ static fmi2Status controller_do_step(Instance *inst, double raw_time, double t, 
         law->saturation_count += 1;
     }
     if (error) return fmu_fail(inst, error);
-    publish(values, Q1, axis, adaptivity_on, qN, ddq_des, r);
+    publish(values, Q1, axis, adaptivity_on, qN, ddq_des, r, contraction);
     if (saturated && law->saturation_count == 1) {
         snprintf(text, sizeof text,
                  "|Q1| saturated at Q1_max = %s at t = %s (further saturations are counted, not logged)",
@@ -519,9 +558,11 @@ static int controller_valid_data(const void *data) {
     const Law *law = (const Law *)data;
     if (law->running != 0 && law->running != 1) return 0;
     if (!law->running) return 1;
-    return law->history_capacity >= 1 && law->history_capacity <= MAX_RESPONSE_DELAY + 1 && law->history_length >= 0 &&
-           law->history_length <= law->history_capacity && law->history_oldest >= 0 &&
-           law->history_oldest < law->history_capacity && (law->has_previous_time == 0 || law->has_previous_time == 1);
+    return law->stride >= 1 && law->stride <= MAX_RESPONSE_DELAY + 1 && law->history_capacity == 3 * law->stride &&
+           law->history_length >= 0 && law->history_length <= law->history_capacity && law->history_oldest >= 0 &&
+           law->history_oldest < law->history_capacity && law->adaptive_streak >= 0 &&
+           law->adaptive_streak <= 2 * law->stride + 1 && law->previous_axis >= 0 && law->previous_axis <= 3 &&
+           (law->has_previous_time == 0 || law->has_previous_time == 1);
 }
 
 const Model MODEL = {
@@ -534,7 +575,7 @@ const Model MODEL = {
     TYPES,
     sizeof(Law),
     0x53534746u, /* "SSGF" */
-    1u,          /* layout of the state block */
+    2u,          /* layout of the state block (2: the contraction estimate's memory) */
     {'S', 'S', 'G', 'F', 'N', 'A', 'T', '\0'},
     controller_preview,
     controller_exit_initialization,
