@@ -2,6 +2,8 @@
 command and the stability map draw in the same style."""
 
 import struct
+import subprocess
+import sys
 
 import pandas as pd
 import pytest
@@ -115,15 +117,18 @@ def test_plot_refuses_a_file_that_is_no_result(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
 
 
-def test_stability_map_marks_where_the_q2_loop_stops_converging(system_file, tmp_path, capsys):
+def test_stability_map_marks_where_the_q2_loop_stops_converging(system_file, tmp_path):
     """A 2 x 2 grid around the paper's point: beyond the edge (large |Ac2|, large model
-    error) the slot-end error is far larger and the estimate alternates."""
-    code = main(["reproduce", "--stability-map", "--system", str(system_file), "--out", str(tmp_path),
-                 "--stop-time", "4.5", "--map-gains=-3:-1:2", "--map-factors", "1.25:1.75:2", "--workers", "2",
-                 "--no-progress"])
-    assert code == 0
-    text = capsys.readouterr().out
-    assert "paper's point Ac = -2, factor 1.5" in text
+    error) the slot-end error is far larger and the estimate alternates.  Run as a user
+    runs it, in a process of its own (its Dask cluster then leaves nothing behind)."""
+    completed = subprocess.run(
+        [sys.executable, "-m", "orchestrator.tora.cli", "reproduce", "--stability-map", "--system", str(system_file),
+         "--out", str(tmp_path), "--stop-time", "4.5", "--map-gains=-3:-1:2", "--map-factors", "1.25:1.75:2",
+         "--workers", "2", "--no-progress"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert completed.returncode == 0, completed.stderr
+    assert "paper's point Ac = -2, factor 1.5" in completed.stdout
     folder = tmp_path / "stability_map"
     check_png(folder / "stability_map.png")
     check_pdf(folder / "stability_map.pdf")
