@@ -172,7 +172,7 @@ def _alternation(tables, out_dir: Path, system: Path, parameters) -> list[Path]:
     axis = 2
     start = _first_slot_after_start(adaptive, axis)
     figure, axes = new_figure(2, 3.6)
-    figure.subplots_adjust(left=0.19, right=0.97, top=0.9, bottom=0.2, hspace=0.5)
+    figure.subplots_adjust(left=0.19, right=0.97, top=0.87, bottom=0.2, hspace=0.5)
     if start is not None and adaptive.ddq_deformed is not None:
         on = np.flatnonzero(adaptive.adaptivity_on[start:] & (adaptive.active_axis[start:] == axis))
         first = start + (int(on[0]) if on.size else 0)
@@ -184,11 +184,12 @@ def _alternation(tables, out_dir: Path, system: Path, parameters) -> list[Path]:
                      label="realized - desired $\\ddot q_2$")
         axes[0].axhline(0.0, color="0.6", lw=0.4)
         axes[0].set_ylabel(f"[{ACCELERATION_UNITS[axis]}]")
+        axes[0].set_yscale("symlog", linthresh=1e-3)
         axes[1].plot(time, change, color="tab:blue", marker="o", ms=1.8, lw=0.5, label="$r_k - r_{k-1}$")
         axes[1].axhline(0.0, color="0.6", lw=0.4)
         axes[1].set_ylabel(f"[{ACCELERATION_UNITS[axis]}]")
         axes[1].set_yscale("symlog", linthresh=1e-4)
-        axes[0].set_title(f"q2 slot from t = {adaptive.time[start]:g} s, first adaptive cycles", loc="left")
+        axes[0].set_title(f"q2 slot from t = {adaptive.time[start]:g} s, first adaptive cycles (symlog)", loc="left")
         axes[1].set_title("change of the deformed input per cycle (symlog)", loc="left")
     for ax in axes:
         ax.grid(True, lw=0.3, alpha=0.5)

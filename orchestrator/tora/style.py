@@ -133,7 +133,7 @@ def outside_legend(figure, axes: Sequence) -> None:
                 handles.append(handle)
                 labels.append(text)
     if handles:
-        figure.legend(handles, labels, loc="lower center", ncol=min(3, len(handles)), frameon=False,
+        figure.legend(handles, labels, loc="lower center", ncol=min(2, len(handles)), frameon=False,
                       bbox_to_anchor=(0.5, 0.0))
 
 
