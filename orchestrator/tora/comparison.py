@@ -21,8 +21,9 @@ import pandas as pd
 from ..protocol import MasterError
 from .api import default_system, simulate
 from .constants import AXES, DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME, MODE_PARAMETER, UNITS
-from .figures import _clip_spikes as clip_spikes
 from .metrics import CycleTable, cycle_table, rms, slot_ends
+from .scenarios import SCENARIOS
+from .style import limit_with_marks
 
 __all__ = [
     "CLAIM_ID",
@@ -40,15 +41,7 @@ __all__ = [
 COMPROMISE_MODEL = "CompromiseController"
 CLAIM_ID = "time_sharing_vs_compromise"
 #: The scenarios of docs/design.md section 5 as parameter overrides on the FMU defaults.
-SCENARIO_OVERRIDES: dict[str, dict[str, float]] = {
-    "independent": {},
-    "near-consistent": {
-        "controller.qN2_amp": -0.35,
-        "controller.qN2_omega": 0.8,
-        "controller.qN3_amp": -0.10,
-        "controller.qN3_omega": 0.8,
-    },
-}
+SCENARIO_OVERRIDES: dict[str, dict[str, object]] = {name: dict(case.overrides) for name, case in SCENARIOS.items()}
 QUOTE = (
     "In our approach the cost function is completely eliminated according to the idea of time-sharing. "
     "[...] In contrast to the traditional optimal control, that formally is made complicated, because of "
@@ -291,7 +284,8 @@ def write_comparison_figures(tables: Mapping[str, CycleTable], out_dir: Path, sc
     figure.subplots_adjust(left=0.09, right=0.97, top=0.88, bottom=0.13)
     for key, table in tables.items():
         ax.plot(table.time, table.Q1, color=_VARIANT[key].colour, lw=0.8, label=_VARIANT[key].label)
-    clip_spikes(ax, *(table.Q1 for table in tables.values()))
+    # The range stops short of the slot-start spikes; they are marked and stated.
+    limit_with_marks([ax], [[table.Q1 for table in tables.values()]], [next(iter(tables.values())).time], "N m")
     ax.set_ylabel("$Q_1$ [N m]")
     ax.set_xlabel("time [s]")
     ax.grid(True, lw=0.3, alpha=0.6)
