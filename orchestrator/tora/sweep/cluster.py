@@ -7,6 +7,13 @@ about a second to stop again, which on a short sweep costs more than the runs ga
 from the second core.  A forked worker starts with all of that imported.  Nothing in
 the client holds an FMU open while the cluster starts (it reads model descriptions
 only), so the forked workers load their FMUs themselves, as spawned ones would.
+
+Only a process's first local cluster is forked: workers forked from a process in which
+a sweep has already run hang in their first plugin call (seen with distributed
+2026.11, whatever the first cluster's start method; two bare clusters in a row fork
+fine, so it is state a sweep leaves behind, not yet pinned down).  Later clusters are
+spawned, which is slower to start but always works; the command line runs one sweep
+per process, so it always forks.
 """
 
 from __future__ import annotations
@@ -19,8 +26,11 @@ from .worker import one_line
 
 __all__ = ["Cluster", "START_METHOD"]
 
-#: How local worker processes start (see the module docstring).
+#: How a process's first local cluster starts its workers (see the module docstring).
 START_METHOD = "fork"
+#: How later ones do.
+LATER_START_METHOD = "spawn"
+_local_clusters = 0
 
 
 def _default_workers() -> int:
@@ -54,7 +64,10 @@ class Cluster:
             self._quiet()
             import dask
 
-            with dask.config.set({"distributed.worker.multiprocessing-method": START_METHOD}):
+            global _local_clusters
+            method = START_METHOD if _local_clusters == 0 else LATER_START_METHOD
+            _local_clusters += 1
+            with dask.config.set({"distributed.worker.multiprocessing-method": method}):
                 self.cluster = LocalCluster(
                     n_workers=count,
                     threads_per_worker=1,
