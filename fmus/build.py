@@ -6,9 +6,8 @@ workarounds of ``fmus/pythonfmu_compat.py`` (checked first: pythonfmu 0.7.0 exac
 pythonfmu's package under a private name, ``InitialUnknowns`` filled in, the loader
 shim as ``binaries/linux64/<id>.so`` in front of pythonfmu's library (exit hook
 disarmed), no Windows binary.  Units go into ``UnitDefinitions`` and each Real's
-``unit`` attribute (``fmus/units.py``).  The FMU's readme goes to ``documentation/``
-and its reference results (if any) to ``extra/org.fmi-standard.fmi-ls-ref/``
-(``<Model>_ref.csv``, ``<Model>_ref.opt``, and the same under ``non_adaptive/``).
+``unit`` attribute (``fmus/units.py``).  The FMU's readme goes to ``documentation/``;
+:func:`build_all` adds every FMU's reference sets (``fmus/reference_sets.py``).
 """
 
 from __future__ import annotations
@@ -22,21 +21,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import pythonfmu_compat as compat
+from .reference_sets import add_reference_sets
 from .units import add_units, units_of_slave_module
 
 __all__ = ["FMU_FOLDER", "FmuRecipe", "RECIPES", "build_fmu", "build_all"]
 
 FMU_FOLDER = Path(__file__).resolve().parent
 CONTROLLER_PACKAGE = FMU_FOLDER.parent / "controller"
-REFERENCE_LAYER = "extra/org.fmi-standard.fmi-ls-ref"
-LS_REF_MANIFEST = """<?xml version="1.0" encoding="UTF-8"?>
-<fmiReferences xmlns:fmi-ls="http://fmi-standard.org/fmi-ls-manifest"
-    fmi-ls:fmi-ls-name="org.fmi-standard.fmi-ls-ref"
-    fmi-ls:fmi-ls-version="1.0.0-alpha.1"
-    fmi-ls:fmi-ls-description="Reference results of the tora-cosim default closed-loop scenario
-    (ToraClosedLoop, 30 s at 1 ms, Gauss-Seidel): MODEL_ref.csv/.opt adaptive (the FMU defaults),
-    non_adaptive/MODEL_ref.csv/.opt with controller.adaptive = false."/>
-"""
 
 
 @dataclass(frozen=True)
@@ -104,6 +95,8 @@ def build_all(out_dir: Path, native: bool = True) -> dict[str, Path]:
                 built[name] = build(Path(out_dir))
             except CompilerNotFound as error:
                 warnings.warn(f"{name}.fmu not built: {error}", stacklevel=2)
+    for name, path in built.items():
+        add_reference_sets(path, FMU_FOLDER / name)
     return built
 
 
@@ -171,16 +164,6 @@ def _post_process(raw: Path, target: Path, recipe: FmuRecipe, units: dict[str, s
         readme = recipe.folder / "README.md"
         if readme.exists():
             sink.write(readme, "documentation/README.md")
-        references = [
-            path
-            for folder in (recipe.folder, recipe.folder / "non_adaptive")
-            for path in (folder / f"{recipe.model_name}_ref.csv", folder / f"{recipe.model_name}_ref.opt")
-            if path.exists()
-        ]
-        if references:
-            sink.writestr(f"{REFERENCE_LAYER}/fmi-ls-manifest.xml", LS_REF_MANIFEST)
-            for path in references:
-                sink.write(path, f"{REFERENCE_LAYER}/{path.relative_to(recipe.folder).as_posix()}")
     partial.replace(target)
 
 

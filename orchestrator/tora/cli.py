@@ -28,8 +28,11 @@ EXIT_INTERRUPTED = 130
 
 
 def _add_build(sub) -> None:
-    p = sub.add_parser("build", help="build the FMUs (pythonfmu, and native with a C compiler) and the system files")
+    p = sub.add_parser("build", help="build the FMUs (pythonfmu, and native with a C compiler), the system files "
+                                     "and the closed loops as one FMU each")
     p.add_argument("--out", type=Path, default=DEFAULT_BUILD_DIR, help="output folder (default: build/)")
+    p.add_argument("--cross-check", type=Path, metavar="DIR",
+                   help="also write the FMI cross-check layout (DIR/fmus/2.0/cs/linux64/tora-cosim/...)")
     p.set_defaults(handler=_build)
 
 
@@ -38,6 +41,11 @@ def _build(args) -> int:
 
     for path in build_products(args.out):
         print(path)
+    if args.cross_check is not None:
+        from .crosscheck import write_cross_check_repository
+
+        for folder in write_cross_check_repository(args.out, args.cross_check):
+            print(folder)
     return 0
 
 
@@ -119,9 +127,13 @@ def _reproduce(args) -> int:
 
 def _add_check(sub) -> None:
     p = sub.add_parser("check", help="compare a result CSV with reference results; exit 1 if it differs")
-    p.add_argument("result", type=Path, help="result CSV of 'tora-cosim run'")
+    p.add_argument("result", type=Path, help="result CSV of 'tora-cosim run', or of one FMU under 'fmpy simulate'")
     p.add_argument("--reference", type=Path, action="append", default=[],
-                   help="reference CSV (repeatable; default: the committed references of the default scenario)")
+                   help="reference CSV (repeatable; default: the committed reference sets, see --model)")
+    p.add_argument("--model", help="whose committed set: e.g. ToraClosedLoop for a Jacobi run or the closed-loop "
+                                   "FMU (default: the blocks of the default system; for one FMU's result, that FMU)")
+    p.add_argument("--scenario", help="committed scenario (default: from the result's qN columns)")
+    p.add_argument("--mode", help="adaptive or non_adaptive (default: from the result's adaptivity_on)")
     p.add_argument("--instance", help="instance whose variables the reference names (default: from <Model>_ref.csv)")
     p.add_argument("--atol", type=float, default=1e-6, help="strict absolute tolerance (default: 1e-6)")
     p.add_argument("--rtol", type=float, default=0.0,
@@ -132,22 +144,23 @@ def _add_check(sub) -> None:
 def _check(args) -> int:
     from .references import check_against_references
 
-    text, passed = check_against_references(args.result, args.reference, args.instance, args.atol, args.rtol)
+    selection = {"model": args.model, "scenario": args.scenario, "mode": args.mode}
+    text, passed = check_against_references(args.result, args.reference, args.instance, args.atol, args.rtol, selection)
     print(text)
     return 0 if passed else EXIT_FAILED
 
 
 def _add_references(sub) -> None:
-    p = sub.add_parser("references", help="regenerate the committed reference results (source checkout)")
+    p = sub.add_parser("references", help="regenerate the committed reference sets (source checkout)")
     p.add_argument("--fmus-dir", type=Path, default=None, help="folder of the FMU sources (default: the fmus package)")
-    p.add_argument("--system", type=Path, help="SSP file (default: a fresh build in build/)")
+    p.add_argument("--build-dir", type=Path, help="folder of built FMUs and ToraClosedLoop.ssp (default: a fresh build in build/)")
     p.set_defaults(handler=_references)
 
 
 def _references(args) -> int:
     from .references import regenerate_references
 
-    for path in regenerate_references(args.system, args.fmus_dir):
+    for path in regenerate_references(args.build_dir, args.fmus_dir):
         print(path)
     print("rebuild the FMUs ('tora-cosim build') to ship the new references inside them")
     return 0

@@ -17,7 +17,6 @@ __all__ = [
     "MODE_PARAMETER",
     "NATIVE_INSTANCE_OF_MODEL",
     "NATIVE_SYSTEM_FILE",
-    "REFERENCE_COLUMNS",
     "SYSTEM_FILE",
     "UNITS",
 ]
@@ -36,8 +35,6 @@ INSTANCE_OF_MODEL = {"SsgfptController": "controller", "ToraPlant": "plant"}
 #: The same closed loop of the native (C) FMUs, where a C compiler built them.
 NATIVE_SYSTEM_FILE = "ToraClosedLoopNative.ssp"
 NATIVE_INSTANCE_OF_MODEL = {"SsgfptControllerNative": "controller", "ToraPlantNative": "plant"}
-#: Reduced columns kept in the committed reference results, per model.
-REFERENCE_COLUMNS = {"ToraPlant": ["q1", "q2", "q3"], "SsgfptController": ["Q1"]}
 
 #: The experiment's modes: name -> value of MODE_PARAMETER.
 MODE_PARAMETER = "controller.adaptive"

@@ -1,98 +1,351 @@
-"""Regenerate the committed reference results of the default scenario.
+"""Cross-check reference sets: each FMU reproducible alone, and the committed check.
 
-Nothing calls this implicitly: ``tora-cosim references`` (in a source checkout)
-is the one way they change.  Per FMU, in the FMI cross-check layout:
+Nothing calls the writer implicitly: ``tora-cosim references`` (in a source checkout)
+is the one way the sets change.  Per FMU, scenario and mode (the layout of
+:mod:`fmus.reference_sets`)::
 
-    fmus/<Model>/<Model>_ref.csv, <Model>_ref.opt                  adaptive (the FMU defaults)
-    fmus/<Model>/non_adaptive/<Model>_ref.csv, <Model>_ref.opt     controller.adaptive = false
+    fmus/<Model>/references/<scenario>/<mode>/<Model>_in.csv    inputs the FMU saw (if it has inputs)
+                                              <Model>_ref.csv   its outputs (REFERENCE_MODELS columns)
+                                              <Model>_ref.opt   StartTime, StopTime, StepSize, RelTol
+                                              README.md         the fmpy command that reproduces it
 
-with a reduced set of columns (constants.REFERENCE_COLUMNS) at every millisecond.
+A block's inputs are taken from the closed loop of the default system (Gauss-Seidel,
+the controller first): the row at t_k of ``_in.csv`` holds what the block was given
+for its step from t_k to t_k + h, which is how ``fmpy simulate --input-file`` applies
+a table to a co-simulation FMU (the value interpolated at the communication point
+t_k, exact on the table's own times).  So the plant's Q1 at t_k is the controller's
+output of cycle k, written in the closed loop's row k + 1; the controller's q, dq,
+ddq at t_k are the plant's outputs at t_k.  Every value is written with ``repr``
+(round-trip exact), and each file stays within the cross-check rules' 1 MB, which is
+what sets the stop time.  The closed-loop FMU has no inputs; its set comes from our
+master's Jacobi run with the Jacobi parameter set, which it matches bit for bit.
 """
 
 from __future__ import annotations
 
+import shlex
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 
 from fmus.build import FMU_FOLDER
+from fmus.reference_sets import REFERENCES_FOLDER
 
 from ..check import check_all, read_cross_check_csv
+from ..fmu_slave import read_fmu_description
 from ..protocol import MasterError
 from .api import simulate
 from .constants import (
     DEFAULT_BUILD_DIR,
     DEFAULT_STEP_SIZE,
-    DEFAULT_STOP_TIME,
     INSTANCE_OF_MODEL,
+    JACOBI_PARAMETER_SET,
     MODE_PARAMETER,
     MODES,
-    REFERENCE_COLUMNS,
+    SYSTEM_FILE,
 )
+from .system import closed_loop_connections
 
 __all__ = [
+    "CROSS_CHECK_STOP_TIME",
+    "REFERENCE_MODELS",
+    "SCENARIOS",
+    "ReferenceModel",
     "check_against_references",
     "default_references",
-    "instance_for",
+    "fmpy_command",
     "reference_folder",
     "regenerate_references",
     "write_references",
 ]
 
+#: The named scenarios: overrides of the FMU defaults, "instance.variable" -> value.
+SCENARIOS: dict[str, dict[str, object]] = {
+    "independent": {},
+    # qN1 = 0.4 sin 0.8t, qN2 = -0.35 sin 0.8t, qN3 = -0.10 sin 0.8t: close to what the
+    # conservation laws allow from rest (q2 = -q1, q3 ~ -mL q1 / (m + M)).
+    "near-consistent": {
+        "controller.qN2_amp": -0.35,
+        "controller.qN2_omega": 0.8,
+        "controller.qN3_amp": -0.10,
+        "controller.qN3_omega": 0.8,
+    },
+}
+DEFAULT_SCENARIO = "independent"
+DEFAULT_MODE = "adaptive"
+#: One rotation of the default (2, 2, 1) s slots; the controller's _in.csv (nine
+#: inputs at repr precision) then stays just below the 1 MB the cross-check rules allow.
+CROSS_CHECK_STOP_TIME = 5.0
+MAX_FILE_BYTES = 1_000_000
+#: qN columns within this of a scenario's are that scenario (they differ by >= 0.05).
+SCENARIO_TOLERANCE = 1e-9
 PLANT_RTOL = 1e-10
+PLANT_COLUMNS = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
+CONTROLLER_COLUMNS = ("Q1", "active_axis", "adaptivity_on", "qN1", "qN2", "qN3", "ddq_des", "ddq_deformed")
+#: The closed loop's set keeps the plant's state and the controller's first three
+#: (Q1, active_axis, adaptivity_on): all of them would pass 1 MB.
 
 
-def reference_folder(fmus_dir: Path, model: str, mode: str) -> Path:
-    folder = Path(fmus_dir) / model
-    return folder if mode == "adaptive" else folder / mode
+@dataclass(frozen=True)
+class ReferenceModel:
+    """An FMU with reference sets: build/<name>.fmu, the instance of the default
+    system it stands in for (None: it is the whole closed loop) and its columns."""
+
+    name: str
+    instance: str | None
+    columns: tuple[str, ...]
 
 
-def write_references(system: Path, fmus_dir: Path) -> list[Path]:
-    """Run both modes of the default scenario and write the reference files."""
+#: Every FMU of the project that ships reference sets (one entry per FMU).
+REFERENCE_MODELS = (
+    ReferenceModel("ToraPlant", "plant", PLANT_COLUMNS),
+    ReferenceModel("ToraPlantNative", "plant", PLANT_COLUMNS),
+    ReferenceModel("SsgfptController", "controller", CONTROLLER_COLUMNS),
+    ReferenceModel(
+        "ToraClosedLoop", None,
+        tuple(f"plant.{c}" for c in PLANT_COLUMNS) + tuple(f"controller.{c}" for c in CONTROLLER_COLUMNS[:3]),
+    ),
+)
+
+
+def _model(name: str) -> ReferenceModel:
+    for model in REFERENCE_MODELS:
+        if model.name == name:
+            return model
+    raise MasterError(f"no reference sets for model {name!r} (known: {', '.join(m.name for m in REFERENCE_MODELS)})")
+
+
+def reference_folder(fmus_dir: Path, model: str, scenario: str, mode: str) -> Path:
+    return Path(fmus_dir) / model / REFERENCES_FOLDER / scenario / mode
+
+
+def _literal(value: object) -> str:
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def start_values(model: ReferenceModel, scenario: str, mode: str) -> dict[str, str]:
+    """What ``--start-values`` gives the FMU alone: the scenario's and the mode's
+    values, under the FMU's own names (a block) or the container's (the closed loop)."""
+    values = {**SCENARIOS[scenario], MODE_PARAMETER: MODES[mode]}
+    if model.instance is None:
+        return {name: _literal(value) for name, value in values.items()}
+    prefix = f"{model.instance}."
+    return {name[len(prefix):]: _literal(value) for name, value in values.items() if name.startswith(prefix)}
+
+
+def fmpy_command(model: str, scenario: str, mode: str, fmu: str, folder: str, output: str) -> str:
+    """The ``fmpy simulate`` command that reproduces a reference set; ``fmu`` and
+    ``folder`` (of the set's files) as the reader will type them."""
+    entry = _model(model)
+    parts = ["fmpy", "simulate", fmu]
+    if entry.instance is not None:
+        parts += ["--input-file", f"{folder}{model}_in.csv"]
+    parts += ["--stop-time", repr(CROSS_CHECK_STOP_TIME), "--output-interval", repr(DEFAULT_STEP_SIZE),
+              "--output-file", output]
+    values = start_values(entry, scenario, mode)
+    if values:
+        parts.append("--start-values")
+        for name, value in values.items():
+            parts += [name, value]
+    return shlex.join(parts)
+
+
+def _write_csv(path: Path, columns: list[str], data: list[np.ndarray], kinds: list[str]) -> Path:
+    with open(path, "w") as out:
+        out.write(",".join(f'"{name}"' for name in columns) + "\n")
+        for row in zip(*data):
+            out.write(",".join(repr(float(v)) if kind == "Real" else str(int(v)) for v, kind in zip(row, kinds)) + "\n")
+    if path.stat().st_size > MAX_FILE_BYTES:
+        raise MasterError(f"{path}: {path.stat().st_size} bytes, more than the cross-check rules' 1 MB: "
+                          "shorten CROSS_CHECK_STOP_TIME or drop columns")
+    return path
+
+
+def _block_inputs(model: ReferenceModel, fmu: Path, frame) -> tuple[list[str], list[np.ndarray], list[str]]:
+    """The block's inputs per communication point, from the Gauss-Seidel closed loop."""
+    order = list(INSTANCE_OF_MODEL.values())  # the stepping order of the default system
+    sources = {c.target_variable: c for c in closed_loop_connections() if c.target_instance == model.instance}
+    names, data, kinds = [], [], []
+    for variable in read_fmu_description(fmu).modelVariables:
+        if variable.causality != "input":
+            continue
+        connection = sources.get(variable.name)
+        if connection is None:  # unconnected: it keeps its start value
+            column = np.full(len(frame), float(variable.start or 0.0))
+        else:
+            column = frame[f"{connection.source_instance}.{connection.source_variable}"].to_numpy()
+            if order.index(connection.source_instance) < order.index(model.instance):
+                # stepped before this block: its output after step k drives step k
+                column = np.append(column[1:], column[-1])
+        names.append(variable.name)
+        data.append(column)
+        kinds.append(variable.type)
+    return names, data, kinds
+
+
+def write_reference_set(model: ReferenceModel, build_dir: Path, fmus_dir: Path, scenario: str, mode: str) -> list[Path]:
+    """Run the closed loop for one scenario and mode and write one model's set."""
+    build_dir = Path(build_dir)
+    fmu = build_dir / f"{model.name}.fmu"
+    if not fmu.exists():
+        raise MasterError(f"{fmu}: not built (run 'tora-cosim build --out {build_dir}')")
+    parameters = {**SCENARIOS[scenario], MODE_PARAMETER: MODES[mode]}
+    run = dict(stop_time=CROSS_CHECK_STOP_TIME, step_size=DEFAULT_STEP_SIZE, parameters=parameters)
+    if model.instance is None:
+        run.update(algorithm="jacobi", parameter_set=JACOBI_PARAMETER_SET)
+    elif INSTANCE_OF_MODEL.get(model.name) != model.instance:
+        run.update(replace={model.instance: fmu})
+    frame = simulate(build_dir / SYSTEM_FILE, **run)
+    folder = reference_folder(fmus_dir, model.name, scenario, mode)
+    folder.mkdir(parents=True, exist_ok=True)
     written = []
-    for mode, adaptive in MODES.items():
-        frame = simulate(
-            system,
-            stop_time=DEFAULT_STOP_TIME,
-            step_size=DEFAULT_STEP_SIZE,
-            parameters={MODE_PARAMETER: adaptive},
+    time = frame["time"].to_numpy()
+    if model.instance is not None:
+        names, data, kinds = _block_inputs(model, fmu, frame)
+        written.append(_write_csv(folder / f"{model.name}_in.csv", ["time", *names], [time, *data], ["Real", *kinds]))
+        result_columns = [f"{model.instance}.{c}" for c in model.columns]
+    else:
+        result_columns = list(model.columns)
+    kinds = ["Real" if frame[c].dtype.kind == "f" else "Integer" for c in result_columns]
+    written.append(_write_csv(folder / f"{model.name}_ref.csv", ["time", *model.columns],
+                              [time, *(frame[c].to_numpy() for c in result_columns)], ["Real", *kinds]))
+    opt = folder / f"{model.name}_ref.opt"
+    opt.write_text(f"StartTime, 0.0\nStopTime, {CROSS_CHECK_STOP_TIME!r}\nStepSize, {DEFAULT_STEP_SIZE!r}\n"
+                   f"RelTol, {PLANT_RTOL!r}\n")
+    readme = folder / "README.md"
+    readme.write_text(set_readme(model.name, scenario, mode, fmu=f"build/{model.name}.fmu",
+                                 folder=f"{folder.relative_to(fmus_dir.parent).as_posix()}/"))
+    return [*written, opt, readme]
+
+
+def set_readme(model: str, scenario: str, mode: str, fmu: str, folder: str) -> str:
+    """The readme of a reference set: what it is and the command that reproduces it."""
+    entry = _model(model)
+    output = f"{model}_out.csv"
+    command = fmpy_command(model, scenario, mode, fmu, folder, output)
+    if entry.instance is None:
+        origin = "the closed loop as one FMU (the container steps Jacobi-like, controller.response_delay = 1)"
+        inputs = "It has no inputs."
+    else:
+        origin = f"the `{entry.instance}` block of the default closed loop (Gauss-Seidel, the controller first)"
+        inputs = (f"`{model}_in.csv` holds the inputs it saw: the row at t_k is what it was given for the "
+                  "step from t_k to t_k + h.")
+    return (
+        f"# {model}: reference set `{scenario}` / `{mode}`\n\n"
+        f"{CROSS_CHECK_STOP_TIME:g} s at {DEFAULT_STEP_SIZE:g} s of {origin}. {inputs} "
+        f"`{model}_ref.csv` holds its outputs ({', '.join(entry.columns)}), every value at full "
+        "precision (Python `repr`).\n\n"
+        "Reproduce it with the FMU alone:\n\n"
+        f"```\n{command}\n```\n\n"
+        f"`{output}` then equals `{model}_ref.csv` exactly in every column the two share "
+        "(fmpy writes Booleans as True/False).\n"
+    )
+
+
+def write_references(build_dir: Path, fmus_dir: Path, models=REFERENCE_MODELS) -> list[Path]:
+    """Every reference set of every model (scenarios x modes)."""
+    return [
+        path
+        for model in models
+        for scenario in SCENARIOS
+        for mode in MODES
+        for path in write_reference_set(model, build_dir, Path(fmus_dir), scenario, mode)
+    ]
+
+
+def regenerate_references(build_dir: Path | None = None, fmus_dir: Path | None = None) -> list[Path]:
+    """``tora-cosim references``: build the FMUs (unless a build folder is given),
+    rewrite the reference sets under ``fmus_dir``."""
+    from .system import build_default_system
+
+    if build_dir is None:
+        build_dir = DEFAULT_BUILD_DIR
+        build_default_system(build_dir)
+    return write_references(Path(build_dir), Path(fmus_dir or FMU_FOLDER))
+
+
+# -- checking --------------------------------------------------------------------------------
+
+def _is_single_fmu(result: np.ndarray) -> bool:
+    """A result of one FMU alone names its variables without an instance."""
+    return not any("." in name for name in result.dtype.names[1:])
+
+
+def _scenario_of(result: np.ndarray, path: Path, fmus_dir: Path) -> str:
+    """The committed scenario whose nominal motions the result's qN columns follow."""
+    prefix = "" if _is_single_fmu(result) else "controller."
+    names = [f"{prefix}qN{i}" for i in (1, 2, 3)]
+    if not all(name in result.dtype.names for name in names):
+        raise MasterError(f"{path}: no qN columns to tell the scenario by; give --scenario "
+                          f"({', '.join(SCENARIOS)})")
+    for scenario in SCENARIOS:
+        reference = read_cross_check_csv(
+            reference_folder(fmus_dir, "SsgfptController", scenario, DEFAULT_MODE) / "SsgfptController_ref.csv"
         )
-        for model, instance in INSTANCE_OF_MODEL.items():
-            folder = reference_folder(fmus_dir, model, mode)
-            folder.mkdir(parents=True, exist_ok=True)
-            columns = REFERENCE_COLUMNS[model]
-            csv = folder / f"{model}_ref.csv"
-            with open(csv, "w") as out:
-                out.write(",".join(f'"{name}"' for name in ["time", *columns]) + "\n")
-                data = frame[["time", *(f"{instance}.{c}" for c in columns)]].to_numpy()
-                for row in data.tolist():
-                    out.write(",".join(repr(v) for v in row) + "\n")
-            opt = folder / f"{model}_ref.opt"
-            opt.write_text(
-                f"StartTime, 0.0\nStopTime, {DEFAULT_STOP_TIME!r}\nStepSize, {DEFAULT_STEP_SIZE!r}\n"
-                f"RelTol, {PLANT_RTOL!r}\n"
-            )
-            written += [csv, opt]
-    return written
+        if all(np.max(np.abs(np.interp(reference["time"], result["time"], result[name]) - reference[f"qN{i}"]))
+               <= SCENARIO_TOLERANCE for i, name in enumerate(names, start=1)):
+            return scenario
+    raise MasterError(f"{path}: its nominal motions are none of the scenarios {', '.join(SCENARIOS)}; "
+                      "name the reference with --reference")
 
 
-def default_references(result_path: Path) -> list[tuple[Path, str]]:
-    """The committed references of the default scenario for the result's mode.
+def _mode_of(result: np.ndarray, path: Path) -> str:
+    """Any cycle with adaptivity on means the adaptive run."""
+    column = next((c for c in ("controller.adaptivity_on", "adaptivity_on") if c in result.dtype.names), None)
+    if column is None:
+        raise MasterError(f"{path}: no adaptivity_on column to tell the mode by; give --mode ({', '.join(MODES)})")
+    return "adaptive" if np.any(result[column] != 0) else "non_adaptive"
 
-    The mode is read from the result: any cycle with adaptivity on means the
-    adaptive run.
+
+def _model_of(result: np.ndarray, path: Path) -> str:
+    """A single FMU's result: the first model whose reference columns it has."""
+    names = set(result.dtype.names)
+    for model in REFERENCE_MODELS:
+        if model.instance is not None and set(model.columns) <= names:
+            return model.name
+    raise MasterError(f"{path}: its columns fit no model's reference set; give --model or --reference")
+
+
+def default_references(
+    result_path: Path,
+    model: str | None = None,
+    scenario: str | None = None,
+    mode: str | None = None,
+    fmus_dir: Path = FMU_FOLDER,
+) -> list[tuple[Path, str | None]]:
+    """The committed reference files (and the instance their columns belong to) for a result.
+
+    A result of the default system (columns ``instance.variable``) is checked against
+    its blocks' sets, unless ``model`` names one (e.g. ``ToraClosedLoop`` for a Jacobi
+    run or the closed-loop FMU); a result of one FMU (bare names) against that FMU's
+    set.  Scenario and mode are read from the result (qN and adaptivity_on) unless given.
     """
     result = read_cross_check_csv(result_path)
-    column = "controller.adaptivity_on"
-    if column not in result.dtype.names:
-        raise MasterError(f"{result_path}: no column {column!r}; name the reference with --reference")
-    mode = "adaptive" if np.any(result[column] != 0) else "non_adaptive"
+    single = _is_single_fmu(result)
+    if scenario is not None and scenario not in SCENARIOS:
+        raise MasterError(f"--scenario {scenario!r}: not one of {', '.join(SCENARIOS)}")
+    if mode is not None and mode not in MODES:
+        raise MasterError(f"--mode {mode!r}: not one of {', '.join(MODES)}")
+    scenario = scenario or _scenario_of(result, result_path, fmus_dir)
+    mode = mode or _mode_of(result, result_path)
+    if model is not None:
+        models = [_model(model)]
+    elif single:
+        models = [_model(_model_of(result, result_path))]
+    else:
+        models = [_model(name) for name in INSTANCE_OF_MODEL]
     references = []
-    for model, instance in INSTANCE_OF_MODEL.items():
-        path = reference_folder(FMU_FOLDER, model, mode) / f"{model}_ref.csv"
+    for entry in models:
+        path = reference_folder(fmus_dir, entry.name, scenario, mode) / f"{entry.name}_ref.csv"
         if not path.exists():
             raise MasterError(f"{path}: missing reference (regenerate with 'tora-cosim references')")
-        references.append((path, instance))
+        references.append((path, None if single else entry.instance))
     return references
 
 
@@ -101,28 +354,28 @@ def instance_for(reference: Path, explicit: str | None) -> str | None:
     if explicit is not None:
         return explicit
     model = Path(reference).name.removesuffix("_ref.csv")
-    return INSTANCE_OF_MODEL.get(model)
+    return next((m.instance for m in REFERENCE_MODELS if m.name == model), None)
 
 
 def check_against_references(
-    result: Path, references: list[Path], instance: str | None, atol: float, rtol: float
+    result: Path,
+    references: list[Path],
+    instance: str | None,
+    atol: float,
+    rtol: float,
+    selection: Mapping[str, str | None] | None = None,
 ) -> tuple[str, bool]:
     """``tora-cosim check``: the report to print and whether every reference passed.
-    Without ``references``: the committed ones of the result's mode."""
+
+    Without ``references``: the committed sets for the result (``selection`` may
+    name ``model``, ``scenario`` and ``mode``, see :func:`default_references`)."""
     if references:
-        pairs = [(path, instance_for(path, instance)) for path in references]
+        single = _is_single_fmu(read_cross_check_csv(result))
+        pairs = [(path, None if single else instance_for(path, instance)) for path in references]
     else:
-        pairs = default_references(result)
+        pairs = default_references(result, **{k: v for k, v in (selection or {}).items() if v is not None})
     reports = check_all(result, pairs, atol, rtol)
     passed = all(report.passed for report in reports)
     lines = [report.describe() for report in reports]
     lines.append("check passed" if passed else "check FAILED")
     return "\n".join(lines), passed
-
-
-def regenerate_references(system: Path | None = None, fmus_dir: Path | None = None) -> list[Path]:
-    """``tora-cosim references``: run the default scenario (a fresh build unless a
-    system is given) and rewrite the reference files under ``fmus_dir``."""
-    from .system import build_default_system
-
-    return write_references(system or build_default_system(DEFAULT_BUILD_DIR), fmus_dir or FMU_FOLDER)

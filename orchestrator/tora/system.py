@@ -35,7 +35,7 @@ def closed_loop_connections(controller: str = "controller", plant: str = "plant"
 
 
 def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True) -> Path:
-    """Build the FMUs and ToraClosedLoop.ssp into out_dir; returns the .ssp path.
+    """Build the FMUs, ToraClosedLoop.ssp and ToraClosedLoop.fmu into out_dir; returns the .ssp path.
 
     With ``native`` also the native FMUs and, where both were built (a C compiler is
     present), ToraClosedLoopNative.ssp: the same system of the native FMUs."""
@@ -48,13 +48,17 @@ def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True)
         write_closed_loop(native_system, "ToraClosedLoopNative", fmus, NATIVE_INSTANCE_OF_MODEL)
     elif native:
         native_system.unlink(missing_ok=True)  # it would name FMUs of an earlier build
+        native_system.with_suffix(".fmu").unlink(missing_ok=True)
     return write_closed_loop(out_dir / SYSTEM_FILE, "ToraClosedLoop", fmus, INSTANCE_OF_MODEL)
 
 
 def write_closed_loop(path: Path, name: str, fmus: dict[str, Path], instance_of_model: dict[str, str]) -> Path:
     """Write the closed loop of these FMUs (model name -> file; model -> instance, in
-    stepping order) with the default experiment and the Jacobi parameter set."""
+    stepping order) with the default experiment and the Jacobi parameter set, and
+    the same system as one FMU beside it (``fmus/closed_loop.py``)."""
     from fmpy import read_model_description
+
+    from fmus.closed_loop import build_system_fmu
 
     connections = closed_loop_connections()
     components = []
@@ -75,7 +79,10 @@ def write_closed_loop(path: Path, name: str, fmus: dict[str, Path], instance_of_
         # and our master apply it only when asked by name (docs/other-tools.md).
         default_parameter_set=JACOBI_PARAMETER_SET,
     )
-    return write_ssp(path, system)
+    ssp = write_ssp(path, system)
+    # The same system as one FMU (<name>.fmu); the container steps Jacobi-like.
+    build_system_fmu(system, path.parent, JACOBI_PARAMETER_SET)
+    return ssp
 
 
 def default_system(build_dir: Path = DEFAULT_BUILD_DIR) -> Path:
