@@ -99,6 +99,10 @@ def _container_variable(variable, name: str, start: object | None):
     from attrs import evolve
 
     copied = evolve(variable, name=name, valueReference=None)
+    if variable.causality in ("output", "calculatedParameter") and variable.initial == "calculated":
+        # the default, left implicit: the FMI Library (libcosim) rejects an explicit
+        # initial="calculated" on Integer and Boolean outputs as lacking a start value
+        copied.initial = None
     if start is not None:
         copied.start = start
     return copied
@@ -133,7 +137,6 @@ def build_closed_loop(
         CoSimulation,
         DefaultExperiment,
         ModelDescription,
-        ModelVariable,
         Unknown,
         write_model_description,
     )
@@ -148,9 +151,6 @@ def build_closed_loop(
         raise FileNotFoundError(f"{library}: fmpy's container library is missing")
 
     components, described, units, variables, mappings = [], {}, {}, [], {}
-    time = ModelVariable(name="time", type="Real", causality="independent", variability="continuous",
-                         description="simulation time")
-    variables.append(time)
     outputs = []
     for spec in system.components:
         md = read_model_description(spec.fmu, validate=False)
@@ -203,8 +203,11 @@ def build_closed_loop(
     )
     model_description.outputs = [Unknown(variable=v) for v in outputs]
     model_description.initialUnknowns = [Unknown(variable=v) for v in unknowns]
-    for reference, variable in enumerate(variables):
-        variable.valueReference = reference  # the library: 0 is time, i is variables[i - 1]
+    # The library reads value reference 0 as its time and i as container.json's
+    # variables[i - 1] (in the order of the mappings).  FMI 2 needs no time variable,
+    # and the FMI Library (libcosim) refuses one without a start value, so there is none.
+    for reference, variable in enumerate(variables, start=1):
+        variable.valueReference = reference
     configuration = Configuration(
         parallelDoStep=False,  # pythonfmu FMUs share one interpreter
         modelDescription=model_description,
