@@ -20,7 +20,7 @@ BUILDING_FIXTURES = {"built", "system_file"}
 #: Test modules that build FMUs of their own (helpers.pythonfmu_build, the native builds).
 BUILDING_MODULES = {"test_native_plant", "test_robustness", "test_stepper", "test_swapping",
                     "test_third_party_masters", "test_vendor_fmus", "test_fmus", "test_pythonfmu_compat",
-                    "test_native_hosts", "test_compromise_fmu"}
+                    "test_native_hosts", "test_compromise_fmu", "test_cross_check"}
 
 
 def pytest_collection_modifyitems(items) -> None:

@@ -14,15 +14,29 @@ import pandas as pd
 BIN = Path(sys.executable).parent
 
 
-def run_program(command: str | list[str], cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run ``fmpy ...`` or ``tora-cosim ...`` (the programs next to this Python) in cwd;
-    a non-zero exit fails with the program's stderr."""
+def start_program(command: str | list[str], cwd: Path) -> subprocess.Popen:
+    """Start ``fmpy ...`` or ``tora-cosim ...`` (the programs next to this Python) in cwd."""
     words = shlex.split(command) if isinstance(command, str) else list(command)
     if (BIN / words[0]).exists():
         words[0] = str(BIN / words[0])
-    completed = subprocess.run(words, cwd=cwd, capture_output=True, text=True, timeout=timeout)
-    assert completed.returncode == 0, f"{command!r} exited with {completed.returncode}:\n{completed.stderr[-3000:]}"
-    return completed
+    return subprocess.Popen(words, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def finish_program(process: subprocess.Popen, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Wait for a started program; a non-zero exit fails with its stderr."""
+    try:
+        stdout, stderr = process.communicate(timeout=timeout)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode == 0, f"{process.args!r} exited with {process.returncode}:\n{stderr[-3000:]}"
+    return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
+
+
+def run_program(command: str | list[str], cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run a program to its end in cwd (see :func:`start_program`)."""
+    return finish_program(start_program(command, cwd), timeout)
 
 
 def read_result(path: Path) -> pd.DataFrame:

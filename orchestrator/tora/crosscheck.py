@@ -44,7 +44,8 @@ def write_cross_check_repository(build_dir: Path, repository: Path) -> list[Path
         fmu = Path(build_dir) / f"{model.name}.fmu"
         if not fmu.exists():
             continue  # e.g. a native FMU on a machine without a C compiler
-        if any(start_values(model, DEFAULT_SCENARIO, DEFAULT_MODE).values()):
+        values = start_values(model, DEFAULT_SCENARIO, DEFAULT_MODE, fmu)
+        if values:
             raise MasterError(f"{model.name}: the default reference set needs start values; "
                               "cross-check tools set none")
         folder = cross_check_folder(repository, model.name)
@@ -63,7 +64,7 @@ def write_cross_check_repository(build_dir: Path, repository: Path) -> list[Path
                     (folder / f"{model.name}{suffix}").write_bytes(archive.read(f"{prefix}{suffix}"))
         (folder / "README.md").write_text(
             f"tora-cosim {__version__}: {model.name}.fmu, FMI {FMI_VERSION} co-simulation, {PLATFORM}.\n\n"
-            + set_readme(model.name, DEFAULT_SCENARIO, DEFAULT_MODE, fmu=f"{model.name}.fmu", folder="")
+            + set_readme(model.name, DEFAULT_SCENARIO, DEFAULT_MODE, values, fmu=f"{model.name}.fmu", folder="")
         )
         folders.append(folder)
     return folders

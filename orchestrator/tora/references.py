@@ -34,7 +34,7 @@ from fmus.build import FMU_FOLDER
 from fmus.reference_sets import REFERENCES_FOLDER
 
 from ..check import check_all, read_cross_check_csv
-from ..fmu_slave import read_fmu_description
+from ..fmu_slave import parse_value, read_fmu_description
 from ..protocol import MasterError
 from .api import simulate
 from .constants import (
@@ -129,17 +129,27 @@ def _literal(value: object) -> str:
     return str(value)
 
 
-def start_values(model: ReferenceModel, scenario: str, mode: str) -> dict[str, str]:
-    """What ``--start-values`` gives the FMU alone: the scenario's and the mode's
-    values, under the FMU's own names (a block) or the container's (the closed loop)."""
+def start_values(model: ReferenceModel, scenario: str, mode: str, fmu: Path) -> dict[str, str]:
+    """What ``--start-values`` gives the FMU alone: the scenario's and the mode's values
+    that differ from the FMU's own defaults, under the FMU's own names (a block) or the
+    container's (the closed loop)."""
     values = {**SCENARIOS[scenario], MODE_PARAMETER: MODES[mode]}
-    if model.instance is None:
-        return {name: _literal(value) for name, value in values.items()}
-    prefix = f"{model.instance}."
-    return {name[len(prefix):]: _literal(value) for name, value in values.items() if name.startswith(prefix)}
+    if model.instance is not None:
+        prefix = f"{model.instance}."
+        values = {name[len(prefix):]: value for name, value in values.items() if name.startswith(prefix)}
+    declared = {v.name: v for v in read_fmu_description(fmu).modelVariables}
+    changed = {}
+    for name, value in values.items():
+        variable = declared.get(name)
+        if variable is None:
+            raise MasterError(f"{fmu}: no variable {name!r} for scenario {scenario!r}, mode {mode!r}")
+        given = _literal(parse_value(variable.type, value, f"{model.name}.{name}"))
+        if _literal(parse_value(variable.type, variable.start, f"{model.name}.{name}")) != given:
+            changed[name] = given
+    return changed
 
 
-def fmpy_command(model: str, scenario: str, mode: str, fmu: str, folder: str, output: str) -> str:
+def fmpy_command(model: str, values: Mapping[str, str], fmu: str, folder: str, output: str) -> str:
     """The ``fmpy simulate`` command that reproduces a reference set; ``fmu`` and
     ``folder`` (of the set's files) as the reader will type them."""
     entry = _model(model)
@@ -148,7 +158,6 @@ def fmpy_command(model: str, scenario: str, mode: str, fmu: str, folder: str, ou
         parts += ["--input-file", f"{folder}{model}_in.csv"]
     parts += ["--stop-time", repr(CROSS_CHECK_STOP_TIME), "--output-interval", repr(DEFAULT_STEP_SIZE),
               "--output-file", output]
-    values = start_values(entry, scenario, mode)
     if values:
         parts.append("--start-values")
         for name, value in values.items():
@@ -219,16 +228,17 @@ def write_reference_set(model: ReferenceModel, build_dir: Path, fmus_dir: Path, 
     opt.write_text(f"StartTime, 0.0\nStopTime, {CROSS_CHECK_STOP_TIME!r}\nStepSize, {DEFAULT_STEP_SIZE!r}\n"
                    f"RelTol, {PLANT_RTOL!r}\n")
     readme = folder / "README.md"
-    readme.write_text(set_readme(model.name, scenario, mode, fmu=f"build/{model.name}.fmu",
+    readme.write_text(set_readme(model.name, scenario, mode, start_values(model, scenario, mode, fmu),
+                                 fmu=f"build/{model.name}.fmu",
                                  folder=f"{folder.relative_to(fmus_dir.parent).as_posix()}/"))
     return [*written, opt, readme]
 
 
-def set_readme(model: str, scenario: str, mode: str, fmu: str, folder: str) -> str:
+def set_readme(model: str, scenario: str, mode: str, values: Mapping[str, str], fmu: str, folder: str) -> str:
     """The readme of a reference set: what it is and the command that reproduces it."""
     entry = _model(model)
     output = f"{model}_out.csv"
-    command = fmpy_command(model, scenario, mode, fmu, folder, output)
+    command = fmpy_command(model, values, fmu, folder, output)
     if entry.instance is None:
         origin = "the closed loop as one FMU (the container steps Jacobi-like, controller.response_delay = 1)"
         inputs = "It has no inputs."
