@@ -24,29 +24,32 @@ FMU = "ToraClosedLoop.fmu"
 SMALL_STOP = 3.0
 
 
-@pytest.fixture(scope="module")
-def full_runs(built, tmp_path_factory):
-    """30 s at 1 ms: fmpy simulate on the FMU and tora-cosim run on the SSP (Jacobi)."""
-    out = tmp_path_factory.mktemp("closed-loop-fmu")
-    run_program(f"fmpy simulate {built / FMU} --stop-time 30 --output-interval 0.001 --output-file r.csv", out)
-    run_program(f"tora-cosim run --system {built / 'ToraClosedLoop.ssp'} --algorithm jacobi --parameter-set jacobi "
+@pytest.fixture(scope="module", params=["ToraClosedLoop", "ToraClosedLoopNative"])
+def full_runs(request, built, tmp_path_factory):
+    """30 s at 1 ms: fmpy simulate on the FMU and tora-cosim run on its SSP (Jacobi);
+    the pythonfmu closed loop and the one of the native FMUs."""
+    name = request.param
+    out = tmp_path_factory.mktemp(name)
+    run_program(f"fmpy simulate {built / name}.fmu --stop-time 30 --output-interval 0.001 --output-file r.csv", out)
+    run_program(f"tora-cosim run --system {built / name}.ssp --algorithm jacobi --parameter-set jacobi "
                 "--output j.csv --no-progress", out)
-    return read_result(out / "r.csv"), read_result(out / "j.csv")
+    return read_result(out / "r.csv"), read_result(out / "j.csv"), built / f"{name}.fmu"
 
 
-def test_fmpy_simulate_gives_the_jacobi_run_bit_for_bit(full_runs, built):
-    fmu_run, master_run = full_runs
+def test_fmpy_simulate_gives_the_jacobi_run_bit_for_bit(full_runs):
+    fmu_run, master_run, fmu = full_runs
     assert len(fmu_run) == 30001 and fmu_run["time"].iloc[0] == 0.0  # the row after initialization first
     differences = column_differences(fmu_run, master_run)
-    outputs = {v.name for v in read_model_description(built / FMU).modelVariables if v.causality == "output"}
+    outputs = {v.name for v in read_model_description(fmu).modelVariables if v.causality == "output"}
     assert set(differences) == outputs  # every output of the FMU is compared
     assert max(differences.values()) == 0.0, {c: d for c, d in differences.items() if d}
 
 
-def test_a_start_value_changes_it_exactly_as_set_does(built, tmp_path, full_runs):
-    run_program(f"fmpy simulate {built / FMU} --stop-time {SMALL_STOP} --output-interval 0.001 "
+def test_a_start_value_changes_it_exactly_as_set_does(tmp_path, full_runs):
+    fmu = full_runs[2]
+    run_program(f"fmpy simulate {fmu} --stop-time {SMALL_STOP} --output-interval 0.001 "
                 "--start-values controller.Lambda 5.5 --output-file r.csv", tmp_path)
-    run_program(f"tora-cosim run --system {built / 'ToraClosedLoop.ssp'} --algorithm jacobi --parameter-set jacobi "
+    run_program(f"tora-cosim run --system {fmu.with_suffix('.ssp')} --algorithm jacobi --parameter-set jacobi "
                 f"--set controller.Lambda=5.5 --stop-time {SMALL_STOP} --output j.csv --no-progress", tmp_path)
     changed = read_result(tmp_path / "r.csv")
     assert max(column_differences(changed, read_result(tmp_path / "j.csv")).values()) == 0.0
@@ -146,14 +149,15 @@ def test_the_workaround_fails_loudly_when_the_writer_is_fixed(tmp_path):
     assert json.loads(config.read_text())["connections"][0]["variableType"] == "Float64"
 
 
-def test_tora_cosim_check_accepts_its_result_against_its_own_references(full_runs, built, tmp_path):
+def test_tora_cosim_check_accepts_its_result_against_its_own_references(full_runs, tmp_path):
     from orchestrator.tora.cli import main
 
-    run_program(f"fmpy simulate {built / FMU} --stop-time 6 --output-interval 0.001 --output-file r.csv", tmp_path)
-    assert main(["check", str(tmp_path / "r.csv"), "--model", "ToraClosedLoop", "--atol", "0"]) == 0
-    run_program(f"fmpy simulate {built / FMU} --stop-time 6 --output-interval 0.001 --output-file p.csv "
+    fmu = full_runs[2]
+    run_program(f"fmpy simulate {fmu} --stop-time 6 --output-interval 0.001 --output-file r.csv", tmp_path)
+    assert main(["check", str(tmp_path / "r.csv"), "--model", fmu.stem, "--atol", "0"]) == 0
+    run_program(f"fmpy simulate {fmu} --stop-time 6 --output-interval 0.001 --output-file p.csv "
                 "--start-values plant.m 2.02", tmp_path)
-    assert main(["check", str(tmp_path / "p.csv"), "--model", "ToraClosedLoop"]) == 1
+    assert main(["check", str(tmp_path / "p.csv"), "--model", fmu.stem]) == 1
 
 
 # -- other hosts -----------------------------------------------------------------------------
@@ -188,11 +192,11 @@ LIBCOSIM_COLUMNS = ["controller.Q1"] + [f"plant.{kind}{i}" for kind in ("q", "dq
 
 
 @pytest.mark.third_party
-def test_libcosimpy_runs_it_bit_for_bit(full_runs, built, tmp_path):
+def test_libcosimpy_runs_it_bit_for_bit(full_runs, tmp_path):
     """In a subprocess of its own: libcosim loads the pythonfmu FMUs into its process."""
     steps = 30000
     completed = subprocess.run(
-        [sys.executable, "-m", "tests.test_closed_loop_fmu", "libcosim", str(built / FMU), str(steps),
+        [sys.executable, "-m", "tests.test_closed_loop_fmu", "libcosim", str(full_runs[2]), str(steps),
          str(tmp_path / "l.npy")], cwd=ROOT, capture_output=True, text=True, timeout=300,
     )
     assert completed.returncode == 0, completed.stderr[-3000:]
@@ -213,21 +217,20 @@ def _ecos_program(folder: Path) -> Path:
 
 
 @pytest.mark.third_party
-@pytest.mark.xfail(strict=True, reason="pythonfmu FMUs need the libpython shim")
-def test_the_ecos_program_runs_it(full_runs, built, tmp_path):
-    """Nothing set in the environment but the tbb library's folder (Ecos' own need).
-    Without the shim the nested pythonfmu libraries cannot be loaded (no libpython in
-    the process) and the container aborts; with libpython preloaded it runs."""
+def test_the_ecos_program_runs_it(full_runs, tmp_path):
+    """A native host with nothing set in the environment but the tbb library's folder
+    (Ecos' own need): the nested pythonfmu FMUs find libpython through their shim."""
+    fmu = full_runs[2]
     env = {**os.environ, "LD_LIBRARY_PATH": str(Path(sys.prefix) / "lib")}
     env.pop("LD_PRELOAD", None)
     completed = subprocess.run(
-        [str(_ecos_program(tmp_path)), "simulate", "--path", str(built / FMU), "--stepSize", "0.001",
+        [str(_ecos_program(tmp_path)), "simulate", "--path", str(fmu), "--stepSize", "0.001",
          "--stopTime", "1", "--noParallel"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
     )
     assert completed.returncode == 0, completed.stderr[-2000:]
     import pandas as pd
 
-    frame = pd.read_csv(tmp_path / "ToraClosedLoop.csv", skipinitialspace=True)
+    frame = pd.read_csv(tmp_path / f"{fmu.stem}.csv", skipinitialspace=True)
     steps = frame["iterations"].to_numpy(dtype=int)
     for name in ("controller.Q1", "plant.q1", "plant.q2", "plant.q3"):
         column = next(c for c in frame.columns if c.startswith(f"instance::{name}["))

@@ -44,6 +44,7 @@ from .constants import (
     JACOBI_PARAMETER_SET,
     MODE_PARAMETER,
     MODES,
+    NATIVE_SYSTEM_FILE,
     SYSTEM_FILE,
 )
 from .system import closed_loop_connections
@@ -88,14 +89,19 @@ CONTROLLER_COLUMNS = ("Q1", "active_axis", "adaptivity_on", "qN1", "qN2", "qN3",
 #: (Q1, active_axis, adaptivity_on): all of them would pass 1 MB.
 
 
+CLOSED_LOOP_COLUMNS = tuple(f"plant.{c}" for c in PLANT_COLUMNS) + tuple(f"controller.{c}" for c in CONTROLLER_COLUMNS[:3])
+
+
 @dataclass(frozen=True)
 class ReferenceModel:
-    """An FMU with reference sets: build/<name>.fmu, the instance of the default
-    system it stands in for (None: it is the whole closed loop) and its columns."""
+    """An FMU with reference sets: build/<name>.fmu, the instance of the system it
+    stands in for (None: it is that whole closed loop, as one FMU), its columns and
+    the system file (in the build folder) its sets come from."""
 
     name: str
     instance: str | None
     columns: tuple[str, ...]
+    system: str = SYSTEM_FILE
 
 
 #: Every FMU of the project that ships reference sets (one entry per FMU).
@@ -103,10 +109,9 @@ REFERENCE_MODELS = (
     ReferenceModel("ToraPlant", "plant", PLANT_COLUMNS),
     ReferenceModel("ToraPlantNative", "plant", PLANT_COLUMNS),
     ReferenceModel("SsgfptController", "controller", CONTROLLER_COLUMNS),
-    ReferenceModel(
-        "ToraClosedLoop", None,
-        tuple(f"plant.{c}" for c in PLANT_COLUMNS) + tuple(f"controller.{c}" for c in CONTROLLER_COLUMNS[:3]),
-    ),
+    ReferenceModel("SsgfptControllerNative", "controller", CONTROLLER_COLUMNS),
+    ReferenceModel("ToraClosedLoop", None, CLOSED_LOOP_COLUMNS),
+    ReferenceModel("ToraClosedLoopNative", None, CLOSED_LOOP_COLUMNS, NATIVE_SYSTEM_FILE),
 )
 
 
@@ -210,7 +215,7 @@ def write_reference_set(model: ReferenceModel, build_dir: Path, fmus_dir: Path, 
         run.update(algorithm="jacobi", parameter_set=JACOBI_PARAMETER_SET)
     elif INSTANCE_OF_MODEL.get(model.name) != model.instance:
         run.update(replace={model.instance: fmu})
-    frame = simulate(build_dir / SYSTEM_FILE, **run)
+    frame = simulate(build_dir / model.system, **run)
     folder = reference_folder(fmus_dir, model.name, scenario, mode)
     folder.mkdir(parents=True, exist_ok=True)
     written = []
