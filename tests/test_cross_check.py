@@ -68,7 +68,8 @@ def test_the_fmu_alone_reproduces_its_reference_set_exactly(reproductions, model
 @pytest.mark.parametrize("model, scenario, mode", SETS)
 def test_reference_files_keep_the_cross_check_size_limit(model, scenario, mode):
     folder = reference_folder(FMU_FOLDER, model, scenario, mode)
-    suffixes = ("_ref.csv", "_ref.opt") + (("_in.csv",) if model != "ToraClosedLoop" else ())
+    has_inputs = next(m for m in REFERENCE_MODELS if m.name == model).instance is not None
+    suffixes = ("_ref.csv", "_ref.opt") + (("_in.csv",) if has_inputs else ())
     for suffix in suffixes:
         path = folder / f"{model}{suffix}"
         assert path.exists() and 0 < path.stat().st_size <= 1_000_000, path
