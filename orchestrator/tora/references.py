@@ -110,6 +110,7 @@ REFERENCE_MODELS = (
     ReferenceModel("ToraPlantNative", "plant", PLANT_COLUMNS),
     ReferenceModel("SsgfptController", "controller", CONTROLLER_COLUMNS),
     ReferenceModel("SsgfptControllerNative", "controller", CONTROLLER_COLUMNS),
+    ReferenceModel("CompromiseController", "controller", CONTROLLER_COLUMNS + ("q1_target",)),
     ReferenceModel("ToraClosedLoop", None, CLOSED_LOOP_COLUMNS),
     ReferenceModel("ToraClosedLoopNative", None, CLOSED_LOOP_COLUMNS, NATIVE_SYSTEM_FILE),
 )
@@ -319,12 +320,13 @@ def _mode_of(result: np.ndarray, path: Path) -> str:
 
 
 def _model_of(result: np.ndarray, path: Path) -> str:
-    """A single FMU's result: the first model whose reference columns it has."""
+    """A single FMU's result: the model with the most reference columns, all of which
+    the result has (the first of equals: a native twin's sets are the same)."""
     names = set(result.dtype.names)
-    for model in REFERENCE_MODELS:
-        if model.instance is not None and set(model.columns) <= names:
-            return model.name
-    raise MasterError(f"{path}: its columns fit no model's reference set; give --model or --reference")
+    candidates = [m for m in REFERENCE_MODELS if m.instance is not None and set(m.columns) <= names]
+    if not candidates:
+        raise MasterError(f"{path}: its columns fit no model's reference set; give --model or --reference")
+    return max(candidates, key=lambda m: len(m.columns)).name
 
 
 def default_references(
