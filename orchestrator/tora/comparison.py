@@ -22,7 +22,7 @@ from ..protocol import MasterError
 from .api import default_system, simulate
 from .constants import AXES, DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME, MODE_PARAMETER, UNITS
 from .metrics import CycleTable, cycle_table, rms, slot_ends
-from .scenarios import SCENARIOS
+from .scenarios import OVERRIDES
 from .style import limit_with_marks
 
 __all__ = [
@@ -41,7 +41,7 @@ __all__ = [
 COMPROMISE_MODEL = "CompromiseController"
 CLAIM_ID = "time_sharing_vs_compromise"
 #: The scenarios of docs/design.md section 5 as parameter overrides on the FMU defaults.
-SCENARIO_OVERRIDES: dict[str, dict[str, object]] = {name: dict(case.overrides) for name, case in SCENARIOS.items()}
+SCENARIO_OVERRIDES = OVERRIDES
 QUOTE = (
     "In our approach the cost function is completely eliminated according to the idea of time-sharing. "
     "[...] In contrast to the traditional optimal control, that formally is made complicated, because of "
@@ -77,6 +77,8 @@ def compare(
     system_dir: Path = DEFAULT_BUILD_DIR,
     progress: bool = False,
     existing_runs: Mapping[str, Path] | None = None,
+    parameters: Mapping[str, object] | None = None,
+    system: Path | None = None,
 ) -> dict:
     """Run the four controllers on ``scenario``; write their CSVs, comparison.json,
     comparison.md and the overlaid figures into out_dir; return the metrics, with the
@@ -86,13 +88,16 @@ def compare(
     there first if missing).  ``existing_runs`` maps a variant's key to the result CSV
     of a run already made with the same scenario and stop time (e.g. reproduce's
     ``non_adaptive.csv`` and ``adaptive.csv`` for the two time-sharing variants); those
-    are read instead of run again.
+    are read instead of run again.  ``parameters`` replace the scenario's overrides
+    (e.g. reproduce's with --set on top); ``system`` replaces system_dir's
+    ToraClosedLoop.ssp.
     """
     if scenario not in SCENARIO_OVERRIDES:
         raise MasterError(f"scenario {scenario!r}: unknown (choose from {', '.join(SCENARIO_OVERRIDES)})")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    system = default_system(Path(system_dir))
+    settings = dict(parameters) if parameters is not None else SCENARIO_OVERRIDES[scenario]
+    system = Path(system) if system is not None else default_system(Path(system_dir))
     compromise = compromise_fmu(Path(system_dir))
     existing_runs = dict(existing_runs or {})
     unknown = set(existing_runs) - set(_VARIANT)
@@ -107,7 +112,7 @@ def compare(
         simulate(
             system,
             stop_time=stop_time,
-            parameters={**SCENARIO_OVERRIDES[scenario], MODE_PARAMETER: variant.adaptive},
+            parameters={**settings, MODE_PARAMETER: variant.adaptive},
             replace={"controller": compromise} if variant.compromise else None,
             output=output,
             record=False,
@@ -117,7 +122,7 @@ def compare(
         tables[variant.key] = cycle_table(pd.read_csv(output))
     result = comparison_metrics(tables)
     result["claim"] = comparison_claim(result)
-    result["scenario"] = {"name": scenario, "stop_time": stop_time, "parameters": SCENARIO_OVERRIDES[scenario]}
+    result["scenario"] = {"name": scenario, "stop_time": stop_time, "parameters": settings}
     result["figures"] = [str(path) for path in write_comparison_figures(tables, out_dir, scenario)]
     (out_dir / "comparison.json").write_text(json.dumps(result, indent=2) + "\n")
     (out_dir / "comparison.md").write_text(comparison_markdown(result))

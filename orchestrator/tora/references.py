@@ -47,6 +47,7 @@ from .constants import (
     NATIVE_SYSTEM_FILE,
     SYSTEM_FILE,
 )
+from .scenarios import OVERRIDES as SCENARIOS
 from .system import closed_loop_connections
 
 __all__ = [
@@ -62,18 +63,6 @@ __all__ = [
     "write_references",
 ]
 
-#: The named scenarios: overrides of the FMU defaults, "instance.variable" -> value.
-SCENARIOS: dict[str, dict[str, object]] = {
-    "independent": {},
-    # qN1 = 0.4 sin 0.8t, qN2 = -0.35 sin 0.8t, qN3 = -0.10 sin 0.8t: close to what the
-    # conservation laws allow from rest (q2 = -q1, q3 ~ -mL q1 / (m + M)).
-    "near-consistent": {
-        "controller.qN2_amp": -0.35,
-        "controller.qN2_omega": 0.8,
-        "controller.qN3_amp": -0.10,
-        "controller.qN3_omega": 0.8,
-    },
-}
 DEFAULT_SCENARIO = "independent"
 DEFAULT_MODE = "adaptive"
 #: One rotation of the default (2, 2, 1) s slots; the controller's _in.csv (nine

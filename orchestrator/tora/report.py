@@ -26,6 +26,11 @@ REASONS = {
         "the SSGFPT iteration did not bring the realized acceleration to the desired one within the adaptive "
         "cycles (see the contraction estimate per axis)"
     ),
+    "time_sharing_vs_compromise": (
+        "with unrelated nominal motions the compromise spreads the error over all axes at all times, while "
+        "time-sharing leaves each axis to drift outside its own slot; adaptation, not time-sharing, is what "
+        "beats the compromise where the motions nearly agree (see the comparison table)"
+    ),
 }
 
 

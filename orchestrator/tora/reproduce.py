@@ -25,6 +25,7 @@ from ..observers import StopOnSignal
 from ..protocol import steps_between
 from .api import default_system, simulate
 from .claims import claims
+from .comparison import compare, comparison_markdown
 from .constants import AXES, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODE_PARAMETER, MODES
 from .metrics import CycleTable, axis_metrics, contraction_metrics, cycle_table, error_extremes, torque_metrics
 from .provenance import provenance, resolved_parameters
@@ -83,9 +84,24 @@ def _provenance_part(run: ScenarioRun) -> None:
                                "cannot_show": run.scenario.cannot_show}
 
 
+def _comparison_part(run: ScenarioRun) -> None:
+    """The four controllers of :mod:`.comparison` (the two time-sharing runs are this
+    scenario's own), into out_dir/<scenario>/comparison/; its claim joins the others."""
+    result = compare(
+        run.scenario.name, run.out_dir / "comparison", run.stop_time, run.system.parent,
+        existing_runs={"time_sharing_non_adaptive": run.out_dir / "non_adaptive.csv",
+                       "time_sharing_ssgfpt": run.out_dir / "adaptive.csv"},
+        parameters=run.parameters, system=run.system,
+    )
+    lines = comparison_markdown(result).splitlines()
+    run.sections += ["", "### Time-sharing against the optimal compromise", *lines[1:]]
+    run.metrics["claims"].append(result["claim"])
+    run.metrics["comparison"] = {key: value for key, value in result.items() if key != "claim"}
+
+
 #: The parts of a scenario's report, in order (each fills ``run.metrics``).
 REPORT_PARTS: list[Callable[[ScenarioRun], None]] = [_tracking_part, _claims_part, _contradiction_part,
-                                                     _provenance_part]
+                                                     _provenance_part, _comparison_part]
 
 
 def reproduce(

@@ -12,7 +12,7 @@ from typing import Mapping
 
 from ..protocol import MasterError
 
-__all__ = ["SCENARIOS", "Scenario", "scenario_named", "selected_scenarios"]
+__all__ = ["OVERRIDES", "SCENARIOS", "Scenario", "scenario_named", "selected_scenarios"]
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,8 @@ SCENARIOS: dict[str, Scenario] = {
         ),
     )
 }
+#: Each scenario's overrides of the FMU defaults, "instance.variable" -> value.
+OVERRIDES: dict[str, dict[str, object]] = {name: dict(case.overrides) for name, case in SCENARIOS.items()}
 
 
 def scenario_named(name: str) -> Scenario:
