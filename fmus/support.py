@@ -37,6 +37,7 @@ Fmi2Status = importlib.import_module(f"{_pythonfmu.__name__}.enums").Fmi2Status
 __all__ = [
     "Boolean",
     "CommunicationGrid",
+    "ControllerCycles",
     "DefaultExperiment",
     "FastRealAccess",
     "Fmi2Causality",
@@ -228,3 +229,109 @@ def restore_variables(slave, state: dict):
 def current_parameters(slave, parameter_class):
     """The parameter dataclass filled from the slave's attributes."""
     return parameter_class(**{f.name: getattr(slave, f.name) for f in fields(parameter_class)})
+
+
+class ControllerCycles:
+    """Mixin: the life cycle both controller slaves share, around a control law.
+
+    A slave class sets ``PARAMETERS`` (its parameter dataclass), ``x_star_of`` (Kc, Dc,
+    Jc -> x*) and implements ``make_law(params)`` and ``publish(result)``; it registers
+    its variables itself (the model description is read from its own script).  Here:
+    initialization refuses bad parameters and starts the law, tunable parameters are
+    checked and taken over during the run, every step is one control cycle at the
+    communication point, and the FMU state holds the law's snapshot.
+    """
+
+    PARAMETERS: type
+
+    def make_law(self, params):  # pragma: no cover - each controller has its own
+        raise NotImplementedError
+
+    def publish(self, result) -> None:  # pragma: no cover - each controller has its own
+        raise NotImplementedError
+
+    def x_star_of(self, params) -> float:  # pragma: no cover - each controller has its own
+        raise NotImplementedError
+
+    # -- initialization ------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = start_time
+        self._grid = CommunicationGrid(start_time)
+
+    def enter_initialization_mode(self):
+        self._law = None
+
+    def exit_initialization_mode(self):
+        params = current_parameters(self, self.PARAMETERS)
+        problems = params.problems()
+        if problems:
+            refuse(self, "; ".join(problems))
+        self._law = self.make_law(params)
+        self.x_star = self._law.x_star
+        self.publish(self._law.initial_outputs(self._start_time))
+
+    def get_real(self, vrs):
+        if self._law is None:  # initialization mode: x_star follows Kc, Dc, Jc
+            params = current_parameters(self, self.PARAMETERS)
+            if not params.problems():
+                self.x_star = self.x_star_of(params)
+        return super().get_real(vrs)
+
+    def _retune(self, name, value):
+        law = self._law
+        if law is None:
+            return
+        params = current_parameters(self, self.PARAMETERS)
+        problems = params.problems()
+        if problems:
+            setattr(self, name, getattr(law.params, name))
+            refuse(self, "; ".join(problems))
+        law.params = params
+        law.retune()
+
+    def running(self):
+        return self._law is not None
+
+    # -- stepping --------------------------------------------------------------------------
+    def do_step(self, current_time, step_size):
+        law = self._law
+        time = self._grid.snap(current_time, step_size)[0]
+        try:
+            result = law.cycle(
+                time,
+                (self.q1, self.q2, self.q3),
+                (self.dq1, self.dq2, self.dq3),
+                (self.ddq1, self.ddq2, self.ddq3),
+                self._result,
+            )
+        except (ArithmeticError, ValueError) as error:  # the law's InputError is a ValueError
+            report(self, str(error), Fmi2Status.error)
+            return False
+        if result.saturated and law.saturation_count == 1:
+            report(
+                self,
+                f"|Q1| saturated at Q1_max = {law.params.Q1_max!r} at t = {current_time!r}"
+                " (further saturations are counted, not logged)",
+                Fmi2Status.warning,
+            )
+        self.publish(result)
+        return True
+
+    # -- FMU state (canGetAndSetFMUstate, canSerializeFMUstate) ------------------------
+    def _get_fmu_state(self):
+        internal = {
+            "start_time": self._start_time,
+            "grid": self._grid.snapshot(),
+            "law": None if self._law is None else self._law.snapshot(),
+        }
+        return capture_state(self, internal)
+
+    def _set_fmu_state(self, state):
+        internal = restore_variables(self, state)
+        self._start_time = internal["start_time"]
+        self._grid.restore(internal["grid"])
+        if internal["law"] is None:
+            self._law = None
+            return
+        self._law = self.make_law(current_parameters(self, self.PARAMETERS))
+        self._law.restore(internal["law"])

@@ -9,22 +9,17 @@ from ssgfptcontroller_law import ControlLaw, ControllerParameters, CycleResult, 
 from ssgfptcontroller_support import (
     Boolean,
     CommunicationGrid,
+    ControllerCycles,
     DefaultExperiment,
     FastRealAccess,
     Fmi2Causality,
     Fmi2Slave,
-    Fmi2Status,
     Fmi2Variability,
     Integer,
     Real,
-    capture_state,
-    current_parameters,
     describe,
-    refuse,
     register_parameters,
     register_signals,
-    report,
-    restore_variables,
 )
 
 INPUTS = [
@@ -51,7 +46,7 @@ OUTPUTS = [
 ]
 
 
-class SsgfptController(FastRealAccess, Fmi2Slave):
+class SsgfptController(ControllerCycles, FastRealAccess, Fmi2Slave):
     """Measurements of q, q', q'' in; one torque Q1 for three coordinates out."""
 
     author = "tora-cosim"
@@ -78,75 +73,16 @@ class SsgfptController(FastRealAccess, Fmi2Slave):
         self._start_time = 0.0
         self._grid = CommunicationGrid()
 
-    # -- initialization ------------------------------------------------------------------
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._start_time = start_time
-        self._grid = CommunicationGrid(start_time)
+    # -- what ControllerCycles needs -----------------------------------------------------
+    PARAMETERS = ControllerParameters
 
-    def enter_initialization_mode(self):
-        self._law = None
+    def make_law(self, params):
+        return ControlLaw(params)
 
-    def exit_initialization_mode(self):
-        params = current_parameters(self, ControllerParameters)
-        problems = params.problems()
-        if problems:
-            refuse(self, "; ".join(problems))
-        self._law = ControlLaw(params)
-        self.x_star = self._law.x_star
-        self._publish(self._law.initial_outputs(self._start_time))
+    def x_star_of(self, params):
+        return Ssgfpt(params.Kc, params.Dc, params.Jc).x_star
 
-    def get_real(self, vrs):
-        if self._law is None:  # initialization mode: x_star follows Kc, Dc, Jc
-            self._preview()
-        return super().get_real(vrs)
-
-    def _preview(self):
-        params = current_parameters(self, ControllerParameters)
-        if not params.problems():
-            self.x_star = Ssgfpt(params.Kc, params.Dc, params.Jc).x_star
-
-    def _retune(self, name, value):
-        law = self._law
-        if law is None:
-            return
-        params = current_parameters(self, ControllerParameters)
-        problems = params.problems()
-        if problems:
-            setattr(self, name, getattr(law.params, name))
-            refuse(self, "; ".join(problems))
-        law.params = params
-        law.retune()
-
-
-    def running(self):
-        return self._law is not None
-
-    # -- stepping --------------------------------------------------------------------------
-    def do_step(self, current_time, step_size):
-        law = self._law
-        time = self._grid.snap(current_time, step_size)[0]
-        try:
-            result = law.cycle(
-                time,
-                (self.q1, self.q2, self.q3),
-                (self.dq1, self.dq2, self.dq3),
-                (self.ddq1, self.ddq2, self.ddq3),
-                self._result,
-            )
-        except (ArithmeticError, ValueError) as error:  # InputError is a ValueError
-            report(self, str(error), Fmi2Status.error)
-            return False
-        if result.saturated and law.saturation_count == 1:
-            report(
-                self,
-                f"|Q1| saturated at Q1_max = {law.params.Q1_max!r} at t = {current_time!r}"
-                " (further saturations are counted, not logged)",
-                Fmi2Status.warning,
-            )
-        self._publish(result)
-        return True
-
-    def _publish(self, result):
+    def publish(self, result):
         self.Q1 = result.Q1
         self.active_axis = result.active_axis
         self.adaptivity_on = result.adaptivity_on
@@ -154,22 +90,3 @@ class SsgfptController(FastRealAccess, Fmi2Slave):
         self.ddq_des = result.ddq_des
         self.ddq_deformed = result.ddq_deformed
         self.contraction = result.contraction
-
-    # -- FMU state (canGetAndSetFMUstate, canSerializeFMUstate) ------------------------
-    def _get_fmu_state(self):
-        internal = {
-            "start_time": self._start_time,
-            "grid": self._grid.snapshot(),
-            "law": None if self._law is None else self._law.snapshot(),
-        }
-        return capture_state(self, internal)
-
-    def _set_fmu_state(self, state):
-        internal = restore_variables(self, state)
-        self._start_time = internal["start_time"]
-        self._grid.restore(internal["grid"])
-        if internal["law"] is None:
-            self._law = None
-            return
-        self._law = ControlLaw(current_parameters(self, ControllerParameters))
-        self._law.restore(internal["law"])
