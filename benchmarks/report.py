@@ -16,7 +16,13 @@ TIMED = {
     "ecos": "one sim.step(n) call after init()",
     "fmpy_ssp": "simulate_ssp's while loop (last instantiate_fmu return to first free_fmu call); includes its row recording",
     "cofmupy": "the loop of coordinator.do_step(h) calls (cofmupy records every output in lists on each step)",
+    "hand_c": "the program's for loop over the steps (clock_gettime around it, printed by the program)",
+    "ecos_program": "the program's own \"simulated T s in S s\" at 100 % (ms resolution); CPU column: the whole "
+                    "program, start-up included",
 }
+#: The goals of the native comparison.
+NATIVE_GOAL_HAND = 2.0  # ours on the native system within this factor of the C hand loop
+NATIVE_GOAL_PYTHONFMU = 5.0  # ours on the native system at least this much faster than on the pythonfmu system
 
 
 def package_versions() -> dict:
@@ -81,6 +87,8 @@ def render(configs, jobs, results, errors, commands, meta) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for config in configs:
+        if config.native:
+            continue
         cells = []
         for system in ("real", "null"):
             key = (config.name, system)
@@ -115,6 +123,7 @@ def render(configs, jobs, results, errors, commands, meta) -> str:
         lines += ["", "**Against the C++ masters** (the same SSP, real FMUs, Jacobi): "
                       f"ours with the C kernel {mine:.1f} µs/step, libcosimpy {libcosim:.1f} ({mine / libcosim:.2f}×), "
                       f"ecospy {ecos:.1f} ({mine / ecos:.2f}×)."]
+    lines += native_section(configs, us, results, errors, meta)
     if errors:
         lines += ["", "## Failed configurations", ""]
         for (name, system), error in errors.items():
@@ -123,11 +132,14 @@ def render(configs, jobs, results, errors, commands, meta) -> str:
               "| configuration | what it is | timed | per-run command |", "|---|---|---|---|"]
     for config in configs:
         command = commands.get((config.name, config.systems[0]), "")
-        lines.append(f"| {config.name} | {config.note} | {TIMED[config.kind]} | `{command}` |")
+        name = f"{config.name} [native section]" if config.native else config.name
+        lines.append(f"| {name} | {config.note} | {TIMED[config.kind]} | `{command}` |")
     lines += ["", "Worker commands are shown for the first system (`real`, or `null`); `$TMP` is the "
               "benchmark's temporary build folder (real: `tora-cosim build --out $TMP/build`; Null: "
               "`pythonfmu build -f benchmarks/null_fmus/null_*.py -d $TMP/null` and an SSP written with "
-              "`orchestrator.ssp.write_ssp`). A worker also needs `tmp` (a scratch folder) in its spec.",
+              "`orchestrator.ssp.write_ssp`; native: `$TMP/build/ToraClosedLoopNative.ssp` of the same build; "
+              "`$TMP/hand_loop` is benchmarks/native/hand_loop.c compiled by run.py, `$TMP/ecos` the wheel's ecos "
+              "program). A worker also needs `tmp` (a scratch folder) in its spec.",
               "",
               "Jacobi rows use `controller.response_delay = 1` with the real FMUs (each master's own way), Gauss-Seidel "
               "rows 0. The last column of the runs below (plant.q1 after the run) is a sanity check: masters with the "
@@ -149,3 +161,65 @@ def render(configs, jobs, results, errors, commands, meta) -> str:
     return "\n".join(lines) + "\n"
 
 
+
+
+def native_section(configs, us, results, errors, meta) -> list[str]:
+    """The native comparison: the all-C system against the C hand loop, the pythonfmu
+    system and the C++ masters, with the goals and whether they are met."""
+    native = [c for c in configs if c.native]
+    if not native:
+        return []
+
+    def value(name, system="native"):
+        return us.get((name, system))
+
+    def hand(algorithm):
+        return value(f"C hand loop, {'Gauss-Seidel' if algorithm == 'gauss-seidel' else 'Jacobi'}")
+
+    lines = ["", "## Native system (ToraClosedLoopNative.ssp)", "",
+             f"{meta['native_stop_time']:g} s at 1 ms = {meta['native_steps']} steps, medians over "
+             f"{meta['reps_native']} runs per system, in the same rounds as the table above. **native**: "
+             "SsgfptControllerNative.fmu + ToraPlantNative.fmu (C, no Python inside); **pythonfmu**: "
+             "ToraClosedLoop.ssp (the same FMUs as \"real\" above). × C hand loop: to the hand-written C loop of "
+             "the same coupling on the native FMUs (the physical limit of this design on this machine).", "",
+             "| configuration | coupling | native: µs/step | native: × C hand loop | pythonfmu: µs/step | "
+             "pythonfmu / native |", "|---|---|---|---|---|---|"]
+    for config in native:
+        cells = []
+        for system in ("native", "pythonfmu"):
+            if system not in config.systems:
+                cells.append("not run")
+            elif (config.name, system) in errors:
+                cells.append("**failed**")
+            else:
+                cells.append(_fmt(value(config.name, system)))
+        mine, reference, other = value(config.name), hand(config.algorithm), value(config.name, "pythonfmu")
+        ratio = _fmt(mine / reference, 2, "×") if mine and reference else "—"
+        speedup = _fmt(other / mine, 1, "×") if mine and other else "—"
+        algorithm = "Gauss-Seidel" if config.algorithm == "gauss-seidel" else "Jacobi"
+        lines.append(f"| {config.name} | {algorithm} | {cells[0]} | {ratio} | {cells[1]} | {speedup} |")
+    lines += ["", "**Goals**:", ""]
+    for algorithm, label in (("gauss-seidel", "Gauss-Seidel"), ("jacobi", "Jacobi")):
+        name = f"ours, {label} (C kernel)"
+        mine, reference, other = value(name), hand(algorithm), value(name, "pythonfmu")
+        if mine and reference:
+            ratio = mine / reference
+            lines.append(f"* {label}: ours (C kernel) on the native system {mine:.2f} µs/step vs the C hand loop "
+                         f"{reference:.2f}: {ratio:.2f}× (goal ≤ {NATIVE_GOAL_HAND:g}×: "
+                         f"{'met' if ratio <= NATIVE_GOAL_HAND else '**not met**'}).")
+        if mine and other:
+            speedup = other / mine
+            lines.append(f"* {label}: ours (C kernel) with the pythonfmu FMUs {other:.2f} µs/step vs native "
+                         f"{mine:.2f}: {speedup:.1f}× faster (goal ≥ {NATIVE_GOAL_PYTHONFMU:g}×: "
+                         f"{'met' if speedup >= NATIVE_GOAL_PYTHONFMU else '**not met**'}).")
+    rivals = [(name, value(name)) for name in ("libcosimpy, 0 worker threads", "ecospy, 1 core", "ecos program")]
+    mine = value("ours, Jacobi (C kernel)")
+    if mine and all(v for _, v in rivals):
+        lines.append("* Jacobi on the native system against the C++ masters: ours (C kernel) "
+                     f"{mine:.2f} µs/step; " + ", ".join(f"{name} {v:.2f} ({v / mine:.1f}× ours)" for name, v in rivals)
+                     + ".")
+    return lines
+
+
+def _fmt(value, digits=2, suffix=""):
+    return "—" if value is None else f"{value:.{digits}f}{suffix}"

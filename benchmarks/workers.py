@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import json
 import os
+import resource
 import sys
 import time
 from pathlib import Path
@@ -261,9 +262,78 @@ def worker_cofmupy(spec: dict) -> dict:
                 threads=_threads())
 
 
+def _children_cpu(before) -> float:
+    """CPU seconds of the child processes waited for since the getrusage() ``before``."""
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+
+
+def _native_argument(fmu: Path, unzipped: Path) -> tuple[str, dict]:
+    """hand_loop.c's "binary.so,guid,resource-uri" for an FMU, and its name -> VR map."""
+    from fmpy import extract, read_model_description
+
+    description = read_model_description(fmu, validate=False)
+    extract(fmu, unzipdir=unzipped)
+    identifier = description.coSimulation.modelIdentifier
+    binary = unzipped / "binaries" / "linux64" / f"{identifier}.so"
+    if not binary.is_file():
+        raise RuntimeError(f"{fmu.name} has no {binary.relative_to(unzipped)}")
+    argument = f"{binary},{description.guid},{(unzipped / 'resources').as_uri()}"
+    return argument, {v.name: v.valueReference for v in description.modelVariables}
+
+
+def worker_hand_c(spec: dict) -> dict:
+    """benchmarks/native/hand_loop.c (compiled by run.py) on two native FMUs; the
+    program times its own loop and prints "loop_seconds plant_q1"."""
+    import subprocess
+
+    began = time.perf_counter()
+    tmp = Path(spec["tmp"])
+    controller, c_vrs = _native_argument(Path(spec["fmus"]["controller"]), tmp / "controller")
+    plant, p_vrs = _native_argument(Path(spec["fmus"]["plant"]), tmp / "plant")
+    command = [spec["program"], str(spec["steps"]), repr(STEP), "1" if spec["algorithm"] == "jacobi" else "0",
+               controller, plant, str(len(SIGNALS))]
+    command += [str(p_vrs[name]) for name in SIGNALS] + [str(c_vrs[name]) for name in SIGNALS]
+    command += [str(c_vrs["Q1"]), str(p_vrs["Q1"])]
+    if spec["algorithm"] == "jacobi" and spec["jacobi_set"]:
+        command += [str(c_vrs["response_delay"]), "1"]
+    usage_before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    completed = subprocess.run(command, capture_output=True, text=True)
+    cpu = _children_cpu(usage_before)
+    if completed.returncode != 0:
+        raise RuntimeError(f"hand_loop exited with {completed.returncode}: {completed.stderr.strip()[-300:]}")
+    loop, check = (float(field) for field in completed.stdout.split())
+    return dict(loop=loop, cpu=cpu, steps=spec["steps"], total=time.perf_counter() - began, check=check, threads=1)
+
+
+def worker_ecos_program(spec: dict) -> dict:
+    """The ecos program of the ecospy wheel (``ecos simulate --noParallel --noCsv``);
+    the loop time is the one it prints itself at 100 % (ms resolution)."""
+    import re
+    import subprocess
+
+    command = [spec["program"], "simulate", "--path", spec["ssp"], "--stepSize", repr(STEP),
+               "--stopTime", repr(spec["stop_time"]), "--noParallel", "--noCsv"]
+    if spec["jacobi_set"]:
+        command += ["--parameterSet", "jacobi"]
+    usage_before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    began = time.perf_counter()
+    completed = subprocess.run(command, capture_output=True, text=True, cwd=spec["tmp"])
+    total = time.perf_counter() - began
+    cpu = _children_cpu(usage_before)
+    if completed.returncode != 0:
+        raise RuntimeError(f"ecos exited with {completed.returncode}: {completed.stderr.strip()[-300:]}")
+    done = re.findall(r"100% complete, simulated ([\d.]+)s in ([\d.]+)s", completed.stdout + completed.stderr)
+    if len(done) != 1 or abs(float(done[0][0]) - spec["stop_time"]) > STEP:
+        raise RuntimeError(f"no 100 % line for {spec['stop_time']} s in the ecos log: {completed.stdout[-300:]}")
+    return dict(loop=float(done[0][1]), cpu=cpu, steps=spec["steps"], total=total, check=None, threads=None)
+
+
 WORKERS = {
     "ours": worker_ours,
     "hand": worker_hand,
+    "hand_c": worker_hand_c,
+    "ecos_program": worker_ecos_program,
     "libcosim": worker_libcosim,
     "ecos": worker_ecos,
     "fmpy_ssp": worker_fmpy_ssp,

@@ -3,10 +3,13 @@
  * no master, no observers.
  *
  *   hand_loop STEPS H JACOBI CONTROLLER PLANT N VR_OUT_PLANT... VR_IN_CONTROLLER... Q1_OUT Q1_IN
+ *             [CONTROLLER_INTEGER_VR VALUE]...
  *
  * CONTROLLER and PLANT are "binary.so,guid,resource-uri"; the N plant outputs (by
  * value reference) feed the N controller inputs, the controller's Q1 output feeds the
- * plant's Q1 input.  Prints "loop_seconds plant_first_output" on one line.
+ * plant's Q1 input.  The trailing pairs are Integer start values of the controller
+ * (e.g. response_delay = 1 for Jacobi), set before initialization.  Prints
+ * "loop_seconds plant_first_output" on one line.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
@@ -23,6 +26,7 @@ typedef struct {
     fmi2EnterInitializationModeTYPE *enter;
     fmi2ExitInitializationModeTYPE *exit_init;
     fmi2SetRealTYPE *set_real;
+    fmi2SetIntegerTYPE *set_integer;
     fmi2GetRealTYPE *get_real;
     fmi2DoStepTYPE *do_step;
     fmi2TerminateTYPE *terminate;
@@ -51,6 +55,7 @@ static void load(Fmu *fmu, char *spec, const char *instance, const fmi2CallbackF
     fmu->enter = (fmi2EnterInitializationModeTYPE *)symbol(library, "fmi2EnterInitializationMode");
     fmu->exit_init = (fmi2ExitInitializationModeTYPE *)symbol(library, "fmi2ExitInitializationMode");
     fmu->set_real = (fmi2SetRealTYPE *)symbol(library, "fmi2SetReal");
+    fmu->set_integer = (fmi2SetIntegerTYPE *)symbol(library, "fmi2SetInteger");
     fmu->get_real = (fmi2GetRealTYPE *)symbol(library, "fmi2GetReal");
     fmu->do_step = (fmi2DoStepTYPE *)symbol(library, "fmi2DoStep");
     fmu->terminate = (fmi2TerminateTYPE *)symbol(library, "fmi2Terminate");
@@ -67,7 +72,11 @@ int main(int argc, char **argv) {
     double h = atof(argv[2]);
     int jacobi = atoi(argv[3]);
     int n = atoi(argv[6]);
-    if (n < 1 || n > 64 || argc != 7 + 2 * n + 2) { fprintf(stderr, "bad value reference lists\n"); return 2; }
+    int first_pair = 7 + 2 * n + 2;
+    if (n < 1 || n > 64 || argc < first_pair || (argc - first_pair) % 2) {
+        fprintf(stderr, "bad value reference lists\n");
+        return 2;
+    }
     fmi2ValueReference out_plant[64], in_controller[64], q1_out, q1_in;
     for (int i = 0; i < n; i++) {
         out_plant[i] = (fmi2ValueReference)atol(argv[7 + i]);
@@ -79,6 +88,11 @@ int main(int argc, char **argv) {
     Fmu controller, plant;
     load(&controller, argv[4], "controller", &callbacks);
     load(&plant, argv[5], "plant", &callbacks);
+    for (int i = first_pair; i < argc; i += 2) {
+        fmi2ValueReference vr = (fmi2ValueReference)atol(argv[i]);
+        fmi2Integer value = (fmi2Integer)atol(argv[i + 1]);
+        CHECK(controller.set_integer(controller.c, &vr, 1, &value));
+    }
     double signals[64], q1 = 0.0;
     double stop = steps * h;
     Fmu *both[2] = {&controller, &plant};
