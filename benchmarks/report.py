@@ -16,7 +16,8 @@ TIMED = {
     "ecos": "one sim.step(n) call after init()",
     "fmpy_ssp": "simulate_ssp's while loop (last instantiate_fmu return to first free_fmu call); includes its row recording",
     "cofmupy": "the loop of coordinator.do_step(h) calls (cofmupy records every output in lists on each step)",
-    "hand_c": "the program's for loop over the steps (clock_gettime around it, printed by the program)",
+    "hand_c": "the program's for loop over the steps (wall and process CPU clocks around it, printed by the "
+              "program)",
     "ecos_program": "the program's own \"simulated T s in S s\" at 100 % (ms resolution); CPU column: the whole "
                     "program, start-up included",
 }
@@ -49,8 +50,8 @@ def machine_info() -> dict:
     return dict(cpu=model, cores=os.cpu_count(), python=platform.python_version(), platform=platform.platform())
 
 
-def _per_step(runs: list[dict]) -> float | None:
-    return statistics.median(r["loop"] / r["steps"] * 1e6 for r in runs) if runs else None
+def _per_step(runs: list[dict], clock: str = "loop") -> float | None:
+    return statistics.median(r[clock] / r["steps"] * 1e6 for r in runs) if runs else None
 
 
 def render(configs, jobs, results, errors, commands, meta) -> str:
@@ -173,6 +174,9 @@ def native_section(configs, us, results, errors, meta) -> list[str]:
     def value(name, system="native"):
         return us.get((name, system))
 
+    def cpu(name, system="native"):
+        return _per_step(results.get((name, system), []), "cpu")
+
     def hand(algorithm):
         return value(f"C hand loop, {'Gauss-Seidel' if algorithm == 'gauss-seidel' else 'Jacobi'}")
 
@@ -182,8 +186,11 @@ def native_section(configs, us, results, errors, meta) -> list[str]:
              "SsgfptControllerNative.fmu + ToraPlantNative.fmu (C, no Python inside); **pythonfmu**: "
              "ToraClosedLoop.ssp (the same FMUs as \"real\" above). × C hand loop: to the hand-written C loop of "
              "the same coupling on the native FMUs (the physical limit of this design on this machine).", "",
+             "The CPU columns use the process CPU time of the same interval (every thread; the ecos program's "
+             "whole run): on a loaded machine they are the steadier measure.", "",
              "| configuration | coupling | native: µs/step | native: × C hand loop | pythonfmu: µs/step | "
-             "pythonfmu / native |", "|---|---|---|---|---|---|"]
+             "pythonfmu / native | native: CPU µs/step | CPU: × C hand loop | pythonfmu: CPU µs/step | "
+             "CPU: pythonfmu / native |", "|---|---|---|---|---|---|---|---|---|---|"]
     for config in native:
         cells = []
         for system in ("native", "pythonfmu"):
@@ -196,22 +203,31 @@ def native_section(configs, us, results, errors, meta) -> list[str]:
         mine, reference, other = value(config.name), hand(config.algorithm), value(config.name, "pythonfmu")
         ratio = _fmt(mine / reference, 2, "×") if mine and reference else "—"
         speedup = _fmt(other / mine, 1, "×") if mine and other else "—"
+        hand_name = f"C hand loop, {'Gauss-Seidel' if config.algorithm == 'gauss-seidel' else 'Jacobi'}"
+        mine_cpu, reference_cpu, other_cpu = cpu(config.name), cpu(hand_name), cpu(config.name, "pythonfmu")
+        cpu_ratio = _fmt(mine_cpu / reference_cpu, 2, "×") if mine_cpu and reference_cpu else "—"
+        cpu_speedup = _fmt(other_cpu / mine_cpu, 1, "×") if mine_cpu and other_cpu else "—"
         algorithm = "Gauss-Seidel" if config.algorithm == "gauss-seidel" else "Jacobi"
-        lines.append(f"| {config.name} | {algorithm} | {cells[0]} | {ratio} | {cells[1]} | {speedup} |")
+        lines.append(f"| {config.name} | {algorithm} | {cells[0]} | {ratio} | {cells[1]} | {speedup} | "
+                     f"{_fmt(mine_cpu)} | {cpu_ratio} | {_fmt(other_cpu)} | {cpu_speedup} |")
     lines += ["", "**Goals**:", ""]
     for algorithm, label in (("gauss-seidel", "Gauss-Seidel"), ("jacobi", "Jacobi")):
         name = f"ours, {label} (C kernel)"
         mine, reference, other = value(name), hand(algorithm), value(name, "pythonfmu")
+        mine_cpu, reference_cpu, other_cpu = cpu(name), cpu(f"C hand loop, {label}"), cpu(name, "pythonfmu")
         if mine and reference:
             ratio = mine / reference
             lines.append(f"* {label}: ours (C kernel) on the native system {mine:.2f} µs/step vs the C hand loop "
                          f"{reference:.2f}: {ratio:.2f}× (goal ≤ {NATIVE_GOAL_HAND:g}×: "
-                         f"{'met' if ratio <= NATIVE_GOAL_HAND else '**not met**'}).")
+                         f"{'met' if ratio <= NATIVE_GOAL_HAND else '**not met**'}; CPU time "
+                         f"{_ratio(mine_cpu, reference_cpu, 2)}); the Python loop "
+                         f"{_fmt(value(f'ours, {label} (Python loop)'))} µs/step.")
         if mine and other:
             speedup = other / mine
             lines.append(f"* {label}: ours (C kernel) with the pythonfmu FMUs {other:.2f} µs/step vs native "
                          f"{mine:.2f}: {speedup:.1f}× faster (goal ≥ {NATIVE_GOAL_PYTHONFMU:g}×: "
-                         f"{'met' if speedup >= NATIVE_GOAL_PYTHONFMU else '**not met**'}).")
+                         f"{'met' if speedup >= NATIVE_GOAL_PYTHONFMU else '**not met**'}; CPU time "
+                         f"{_ratio(other_cpu, mine_cpu, 1)}).")
     rivals = [(name, value(name)) for name in ("libcosimpy, 0 worker threads", "ecospy, 1 core", "ecos program")]
     mine = value("ours, Jacobi (C kernel)")
     if mine and all(v for _, v in rivals):
@@ -223,3 +239,7 @@ def native_section(configs, us, results, errors, meta) -> list[str]:
 
 def _fmt(value, digits=2, suffix=""):
     return "—" if value is None else f"{value:.{digits}f}{suffix}"
+
+
+def _ratio(numerator, denominator, digits):
+    return f"{numerator / denominator:.{digits}f}×" if numerator and denominator else "—"

@@ -284,7 +284,7 @@ def _native_argument(fmu: Path, unzipped: Path) -> tuple[str, dict]:
 
 def worker_hand_c(spec: dict) -> dict:
     """benchmarks/native/hand_loop.c (compiled by run.py) on two native FMUs; the
-    program times its own loop and prints "loop_seconds plant_q1"."""
+    program times its own loop and prints "loop_seconds plant_q1 loop_cpu_seconds"."""
     import subprocess
 
     began = time.perf_counter()
@@ -297,12 +297,10 @@ def worker_hand_c(spec: dict) -> dict:
     command += [str(c_vrs["Q1"]), str(p_vrs["Q1"])]
     if spec["algorithm"] == "jacobi" and spec["jacobi_set"]:
         command += [str(c_vrs["response_delay"]), "1"]
-    usage_before = resource.getrusage(resource.RUSAGE_CHILDREN)
     completed = subprocess.run(command, capture_output=True, text=True)
-    cpu = _children_cpu(usage_before)
     if completed.returncode != 0:
         raise RuntimeError(f"hand_loop exited with {completed.returncode}: {completed.stderr.strip()[-300:]}")
-    loop, check = (float(field) for field in completed.stdout.split())
+    loop, check, cpu = (float(field) for field in completed.stdout.split())
     return dict(loop=loop, cpu=cpu, steps=spec["steps"], total=time.perf_counter() - began, check=check, threads=1)
 
 

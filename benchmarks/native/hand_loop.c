@@ -9,7 +9,8 @@
  * value reference) feed the N controller inputs, the controller's Q1 output feeds the
  * plant's Q1 input.  The trailing pairs are Integer start values of the controller
  * (e.g. response_delay = 1 for Jacobi), set before initialization.  Prints
- * "loop_seconds plant_first_output" on one line.
+ * "loop_seconds plant_first_output loop_cpu_seconds" on one line (wall clock and
+ * process CPU time of the loop).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
@@ -108,8 +109,9 @@ int main(int argc, char **argv) {
     for (int i = 0; i < 2; i++) CHECK(both[i]->exit_init(both[i]->c));
     CHECK(plant.get_real(plant.c, out_plant, n, signals));
     CHECK(controller.get_real(controller.c, &q1_out, 1, &q1));
-    struct timespec began, ended;
+    struct timespec began, ended, cpu_began, cpu_ended;
     clock_gettime(CLOCK_MONOTONIC, &began);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu_began);
     for (long k = 0; k < steps; k++) {
         double t = k * h;
         if (jacobi) {
@@ -128,9 +130,11 @@ int main(int argc, char **argv) {
             CHECK(plant.get_real(plant.c, out_plant, n, signals));
         }
     }
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu_ended);
     clock_gettime(CLOCK_MONOTONIC, &ended);
     double seconds = (ended.tv_sec - began.tv_sec) + 1e-9 * (ended.tv_nsec - began.tv_nsec);
-    printf("%.9f %.17g\n", seconds, signals[0]);
+    double cpu = (cpu_ended.tv_sec - cpu_began.tv_sec) + 1e-9 * (cpu_ended.tv_nsec - cpu_began.tv_nsec);
+    printf("%.9f %.17g %.9f\n", seconds, signals[0], cpu);
     for (int i = 0; i < 2; i++) { both[i]->terminate(both[i]->c); both[i]->free_instance(both[i]->c); }
     return 0;
 }
