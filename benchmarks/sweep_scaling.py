@@ -15,11 +15,17 @@ The report gives the ratio (1-worker time / 2-worker time) per system where both
 measured and, with several systems, their ratio at each worker count.  --append adds
 the section to the file instead of rewriting it.  Other processes on the machine
 distort the ratios: the load average is recorded.
+
+Where the time goes: each command's sweep.csv gives every run's own wall time on its
+worker (``wall_time``: simulate and metrics); their sum over the worker count, taken
+from the whole command's time, is the fixed cost (Python start, planning, the cluster,
+shipping the system, the tables), assuming the runs spread evenly over the workers.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import datetime
 import os
 import statistics
@@ -32,8 +38,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
-def measure(system: Path, workers: int, runs: int, stop_time: float, out: Path) -> float:
-    """Wall time in s of one whole sweep command."""
+def measure(system: Path, workers: int, runs: int, stop_time: float, out: Path) -> tuple[float, float]:
+    """Wall time in s of one whole sweep command, and the sum of its runs' own wall times."""
     command = [sys.executable, "-m", "orchestrator.tora.cli", "sweep", "--system", str(system),
                "--grid", f"controller.Ac1=-2:-0.25:{runs}", "--stop-time", f"{stop_time:g}",
                "--workers", str(workers), "--out", str(out), "--no-progress"]
@@ -42,7 +48,11 @@ def measure(system: Path, workers: int, runs: int, stop_time: float, out: Path) 
     elapsed = time.perf_counter() - began
     if completed.returncode != 0:
         raise SystemExit(f"sweep failed ({completed.returncode}): {completed.stderr.strip()[-500:]}")
-    return elapsed
+    with open(out / "sweep.csv", newline="") as table:
+        rows = list(csv.DictReader(table))
+    if len(rows) != runs or any(row["status"] != "ok" for row in rows):
+        raise SystemExit(f"sweep of {system.name}: expected {runs} ok rows in {out / 'sweep.csv'}")
+    return elapsed, sum(float(row["wall_time"]) for row in rows)
 
 
 def main(argv=None) -> int:
@@ -65,6 +75,7 @@ def main(argv=None) -> int:
     load_before = os.getloadavg()
     started = datetime.datetime.now().astimezone()
     times: dict[tuple[str, int], list[float]] = {}
+    in_runs: dict[tuple[str, int], list[float]] = {}
     with tempfile.TemporaryDirectory(prefix="tora-sweep-bench-") as folder:
         folder = Path(folder)
         systems = list(args.system)
@@ -85,8 +96,9 @@ def main(argv=None) -> int:
             for system in systems:
                 for workers in counts:
                     out = folder / f"out-{system.stem}-{workers}-{repeat}"
-                    elapsed = measure(system, workers, args.runs, args.stop_time, out)
+                    elapsed, run_time = measure(system, workers, args.runs, args.stop_time, out)
                     times.setdefault((system.name, workers), []).append(elapsed)
+                    in_runs.setdefault((system.name, workers), []).append(run_time)
                     print(f"{system.name}, {workers} worker(s): {args.runs} runs of {args.stop_time:g} s "
                           f"in {elapsed:.2f} s", flush=True)
     load_after = os.getloadavg()
@@ -113,6 +125,15 @@ def main(argv=None) -> int:
             cells.append(f"{median[(system, 1)] / median[(system, 2)]:.2f}×")
         cells += [", ".join(f"{v:.2f}" for v in times[(system, n)]) for n in counts]
         lines.append(f"| {system} | " + " | ".join(cells) + " |")
+    lines += ["", "Where the time goes (medians): the runs' own wall times on their workers (simulate and metrics), "
+              "summed, and the rest of the whole command taken as fixed cost (whole − sum / workers).", "",
+              "| system | workers | whole command, s | sum of run wall times, s | per run, s | fixed cost, s |",
+              "|---|---|---|---|---|---|"]
+    for system in names:
+        for n in counts:
+            whole, runs_sum = median[(system, n)], statistics.median(in_runs[(system, n)])
+            lines.append(f"| {system} | {n} | {whole:.2f} | {runs_sum:.2f} | {runs_sum / args.runs:.3f} | "
+                         f"{whole - runs_sum / n:.2f} |")
     for other in names[1:]:
         for n in counts:
             lines.append(f"\n{other} / {names[0]} at {n} worker(s): "
