@@ -40,6 +40,14 @@ def _default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _import_what_runs_need() -> None:
+    """Import here, before the workers are forked, what every run imports on its first
+    call (fmpy, pandas): the workers then start with it instead of each importing it
+    on the critical path, and the client needs pandas for the tables anyway."""
+    import fmpy.fmi2  # noqa: F401
+    import pandas  # noqa: F401
+
+
 class Cluster:
     """A Client on an existing scheduler, or on a LocalCluster started (and stopped) here."""
 
@@ -67,6 +75,8 @@ class Cluster:
             global _local_clusters
             method = START_METHOD if _local_clusters == 0 else LATER_START_METHOD
             _local_clusters += 1
+            if method == "fork":
+                _import_what_runs_need()
             with dask.config.set({"distributed.worker.multiprocessing-method": method}):
                 self.cluster = LocalCluster(
                     n_workers=count,
