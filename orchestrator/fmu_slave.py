@@ -296,7 +296,7 @@ class FmuSlave:
 
         None (step me in Python) before instantiation, after fmi2Fatal, and for a
         subclass or instance that overrides one of the stepping methods."""
-        if self._component is None or self._fatal:
+        if self._component is None or self._fatal or self._freed:
             return None
         for name in _STEPPING_METHODS:
             if getattr(type(self), name) is not getattr(FmuSlave, name) or name in vars(self):
@@ -321,6 +321,8 @@ class FmuSlave:
 
     def read_connected(self) -> None:
         """Only the outputs that feed a connection (the master's lean loop)."""
+        if self._fatal or self._freed:
+            self._require_usable("fmi2GetReal")
         call, others = self._connected
         if call is not None:
             function, vrs, count, pointer = call
@@ -385,6 +387,7 @@ class FmuSlave:
         """Run a setup-time FMI call; a failure names the call, the status and the FMU's message."""
         from fmpy.fmi1 import FMICallException
 
+        self._require_usable(what)
         try:
             action()
         except FMICallException as error:
@@ -435,8 +438,8 @@ class FmuSlave:
 
     # -- the hot path ------------------------------------------------------------------------
     def read_outputs(self) -> None:
-        if self._fatal:  # FMI 2.0 allows no call after fmi2Fatal (pythonfmu would crash)
-            return
+        if self._fatal or self._freed:
+            self._require_usable("fmi2GetReal")
         real = self._real_out
         if real is not None:
             status = real.function(self._component, real.vrs, real.count, self._real_out_pointer)
@@ -445,6 +448,8 @@ class FmuSlave:
         self._read_ports(self._other_out)
 
     def write_inputs(self) -> None:
+        if self._fatal or self._freed:
+            self._require_usable("fmi2SetReal")
         inputs = self.inputs
         real = self._real_in
         if real is not None:
@@ -460,9 +465,25 @@ class FmuSlave:
                 self.fail(port.function.__name__, status)
 
     def do_step(self, time: float, step_size: float) -> None:
+        if self._fatal or self._freed:
+            self._require_usable("fmi2DoStep")
         status = self._do_step(self._component, time, step_size, 1)
         if status > 1:
             self.fail("fmi2DoStep", status, time)
+
+    @property
+    def fatal(self) -> bool:
+        """True once the FMU returned fmi2Fatal: FMI 2.0 allows no further call."""
+        return self._fatal
+
+    def _require_usable(self, what: str) -> None:
+        """Refuse a call to an instance that is freed or failed with fmi2Fatal: the FMU
+        would crash the host (pythonfmu frees its objects after a fatal error)."""
+        if self._fatal:
+            raise StepFailed(self.name, math.nan, "fmi2Fatal",
+                             f"{what}: the instance failed with fmi2Fatal earlier and may not be called again")
+        if self._freed:
+            raise MasterError(f"{self.name}: {what}: the instance was freed (its open_execution block ended)")
 
     def fail(self, what: str, status: int, time: float = math.nan) -> None:
         """Raise the StepFailed for a call that returned ``status`` (after fmi2Fatal the
@@ -474,6 +495,7 @@ class FmuSlave:
     # -- FMU state --------------------------------------------------------------------------
     def get_state(self):
         """An FMU state handle (fmi2GetFMUstate); free it with free_state."""
+        self._require_usable("fmi2GetFMUstate")
         self._require_state_support()
         try:
             return self.fmu.getFMUstate()
@@ -481,6 +503,7 @@ class FmuSlave:
             raise StepFailed(self.name, math.nan, "failure", f"fmi2GetFMUstate: {error}") from None
 
     def set_state(self, state) -> None:
+        self._require_usable("fmi2SetFMUstate")
         self._require_state_support()
         try:
             self.fmu.setFMUstate(state)
@@ -488,18 +511,24 @@ class FmuSlave:
             raise StepFailed(self.name, math.nan, "failure", f"fmi2SetFMUstate: {error}") from None
 
     def free_state(self, state) -> None:
+        """Free a state handle; nothing for an instance that failed fatally or was freed
+        (no call is allowed then; the memory is lost with the instance)."""
+        if self._fatal or self._freed:
+            return
         try:
             self.fmu.freeFMUstate(state)
         except Exception:
             pass
 
     def serialize_state(self, state) -> bytes:
+        self._require_usable("fmi2SerializeFMUstate")
         if not self.description.coSimulation.canSerializeFMUstate:
             raise MasterError(f"{self.name}: {self.path.name} cannot serialize its FMU state")
         return bytes(self.fmu.serializeFMUstate(state))
 
     def deserialize_state(self, data: bytes):
         """An FMU state handle from serialize_state's bytes (free it with free_state)."""
+        self._require_usable("fmi2DeSerializeFMUstate")
         if not self.description.coSimulation.canSerializeFMUstate:
             raise MasterError(f"{self.name}: {self.path.name} cannot serialize its FMU state")
         try:
@@ -513,7 +542,8 @@ class FmuSlave:
 
     # -- the end ------------------------------------------------------------------------------
     def terminate(self) -> None:
-        if self._instantiated and not self._freed and not self._fatal:
+        self._require_usable("fmi2Terminate")
+        if self._instantiated:
             try:
                 self.fmu.terminate()
             except Exception:  # a failed FMU may refuse; freeing still follows

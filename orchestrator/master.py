@@ -72,6 +72,8 @@ class Execution:
         self.columns, self.values, self._gathers, self._wiring = self._wire(list(connections))
         self._kernels: dict = {}
         self._slaves_ahead: int | None = None
+        self._failure: StepFailed | None = None  # a failed step: no further step until restore
+        self._closed = False
         self.types = [
             slave.variable_type(name) for slave in self.slaves for name in slave.output_names
         ]
@@ -138,6 +140,7 @@ class Execution:
 
     def setup(self, stop_time: float, start_values: dict[str, dict[str, object]] | None = None) -> None:
         """Experiment setup and start values (``{instance: {variable: value}}``)."""
+        self._require_open()
         start_values = start_values or {}
         unknown = set(start_values) - set(self._by_name)
         if unknown:
@@ -151,6 +154,7 @@ class Execution:
     # -- initialization -----------------------------------------------------------------
     def initialize(self, max_sweeps: int | None = None) -> None:
         """Move initial outputs along the connections until nothing changes."""
+        self._require_open()
         for slave in self.slaves:
             slave.enter_initialization()
         sweeps = max_sweeps if max_sweeps is not None else len(self.slaves) + 2
@@ -209,6 +213,7 @@ class Execution:
         the same results to the bit.
         """
         self._require_slaves_in_step()
+        self._require_healthy_slaves()
         lean = not any(getattr(o, "wants_values", True) for o in self.observers)
         kernel = self._kernel(lean)
         try:
@@ -216,12 +221,42 @@ class Execution:
                 self._run_kernel(kernel, step_index)
             else:
                 self._run_python(step_index, lean)
+        except StepFailed as failure:
+            self._failure = failure
+            self._kernels.clear()  # a kernel holds raw FMI calls of the failed instance
+            raise
         finally:
             if lean:
                 for slave in self.slaves:
-                    slave.read_outputs()
+                    if not getattr(slave, "fatal", False):  # no call after fmi2Fatal
+                        slave.read_outputs()
+
+    def close(self) -> None:
+        """Mark the Execution as done: its slaves are (about to be) freed, so every later
+        call is refused instead of reaching a freed FMU.  ``open_execution`` calls it."""
+        self._closed = True
+        self._kernels.clear()
+
+    def _require_open(self) -> None:
+        if self._closed:
+            raise MasterError("this Execution is closed (its open_execution block ended); open a new one")
+
+    def _require_healthy_slaves(self) -> None:
+        """Refuse to step after a failed step (until a restore) or with a slave that
+        failed fatally (also through a call made outside the master, e.g. set_values)."""
+        self._require_open()
+        if self._failure is not None:
+            raise MasterError(
+                f"the run failed at t = {self._failure.time:.9g} ({self._failure}); restore a checkpoint to go on"
+            )
+        for slave in self.slaves:
+            if getattr(slave, "fatal", False):
+                self._kernels.clear()
+                raise StepFailed(slave.name, self.time, "fmi2Fatal",
+                                 "the instance failed with fmi2Fatal earlier and may not be called again")
 
     def _require_slaves_in_step(self) -> None:
+        self._require_open()
         if self._slaves_ahead is not None:
             raise MasterError(
                 f"the slaves are at step {self._slaves_ahead}, past step {self.step_index}: the run stopped inside"
@@ -331,23 +366,46 @@ class Execution:
     def checkpoint(self) -> "Checkpoint":
         """Save every slave's FMU state and the master's own (time, values)."""
         self._require_slaves_in_step()
-        states = [slave.get_state() for slave in self.slaves]
-        return Checkpoint(self.step_index, self.values.copy(), states)
+        if self._failure is not None:
+            raise MasterError(f"no checkpoint of a failed run ({self._failure}); restore an earlier one")
+        states = []
+        try:
+            for slave in self.slaves:
+                states.append(slave.get_state())
+        except BaseException:
+            for slave, state in zip(self.slaves, states):
+                slave.free_state(state)
+            raise
+        return Checkpoint(self.step_index, self.values.copy(), states, owner=id(self))
 
     def restore(self, checkpoint: "Checkpoint") -> None:
-        """Return to a checkpoint; the run continues from its time."""
+        """Return to a checkpoint; the run continues from its time (also after a
+        failed step, unless a slave failed fatally)."""
+        self._require_own(checkpoint)
         for slave, state in zip(self.slaves, checkpoint.states):
             slave.set_state(state)
         self.step_index = checkpoint.step_index
         self.values[:] = checkpoint.values
         self._slaves_ahead = None
+        self._failure = None
 
     def release(self, checkpoint: "Checkpoint") -> None:
+        """Free the checkpoint's FMU states; it cannot be restored afterwards."""
+        self._require_own(checkpoint)
         for slave, state in zip(self.slaves, checkpoint.states):
             slave.free_state(state)
         checkpoint.states = []
+        checkpoint.released = True
+
+    def _require_own(self, checkpoint: "Checkpoint") -> None:
+        self._require_open()
+        if checkpoint.released:
+            raise MasterError(f"the checkpoint of step {checkpoint.step_index} was released; it cannot be used")
+        if checkpoint.owner != id(self) or len(checkpoint.states) != len(self.slaves):
+            raise MasterError(f"the checkpoint of step {checkpoint.step_index} belongs to another Execution")
 
     def terminate(self) -> None:
+        self._require_open()
         for slave in self.slaves:
             slave.terminate()
 
@@ -359,3 +417,5 @@ class Checkpoint:
     step_index: int
     values: np.ndarray
     states: list
+    owner: int = 0  # id() of the Execution that made it
+    released: bool = False

@@ -71,6 +71,9 @@ class Slave(Protocol):
     def do_step(self, time: float, step_size: float) -> None: ...
     def terminate(self) -> None: ...
 
+    # Optional: fatal -> bool, True once the slave may not be called again (FMI's
+    # fmi2Fatal); the master then refuses to step instead of calling it.
+    #
     # Needed only for Execution.checkpoint/restore/release:
     #   get_state() -> handle, set_state(handle), free_state(handle)
     #

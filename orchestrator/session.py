@@ -252,6 +252,7 @@ def open_execution(
             saved = execution.checkpoint()
     """
     slaves: list[FmuSlave] = []
+    execution = None
     try:
         for name, fmu in components:
             slaves.append(FmuSlave(Path(fmu), name))
@@ -259,6 +260,8 @@ def open_execution(
         execution.setup(stop_time, {name: dict(values) for name, values in start_values.items()})
         yield execution
     finally:
+        if execution is not None:
+            execution.close()
         for slave in slaves:
             slave.free()
 
