@@ -1,82 +1,23 @@
 """Observers: what happens to the values after every step (libcosim's observer role).
 
-* :class:`CsvWriter` streams rows in the FMI cross-check layout of
-  ``fmpy.util.write_csv`` and only ever writes whole lines;
+* :class:`CsvWriter` (in :mod:`orchestrator.csvfile`) streams rows in the FMI
+  cross-check layout of ``fmpy.util.write_csv`` and only ever writes whole lines;
 * :class:`Recorder` keeps rows in memory (optionally decimated) for a DataFrame;
 * :class:`ProgressBar` draws a bar on a terminal.
 """
 
 from __future__ import annotations
 
-import os
 import signal
 import sys
 import time as clock
-from pathlib import Path
 from typing import IO, Sequence
 
 import numpy as np
 
+from .csvfile import CsvWriter
+
 __all__ = ["CsvWriter", "MultiProgress", "ProgressBar", "Recorder", "StepCounter", "StopOnSignal"]
-
-
-class CsvWriter:
-    """Writes ``"time","instance.variable",...`` and one row per step.
-
-    Rows are formatted as complete lines and written with one ``os.write`` per
-    batch, so the file never ends in half a row: a run killed at any moment, even by
-    SIGKILL, leaves a CSV whose every line is a complete row.  Batches go out at least
-    every ``flush_seconds``.  With ``decimation`` n only every n-th step's row (and the
-    last) is written.  Reals are written with ``repr`` (round-trip exact),
-    Integers and Booleans as integers.
-    """
-
-    def __init__(self, path: Path, flush_seconds: float = 0.5, batch_rows: int = 2000, decimation: int = 1) -> None:
-        if decimation < 1:
-            raise ValueError("decimation must be >= 1")
-        self.path = Path(path)
-        self.decimation = decimation
-        self.flush_seconds = flush_seconds
-        self.batch_rows = batch_rows
-        self._fd: int | None = None
-        self._pending: list[str] = []
-        self.rows_written = 0
-
-    def started(self, columns: Sequence[str], types: Sequence[str], time: float, values: np.ndarray, total_steps: int) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        fields = ["%r"] + ["%r" if kind == "Real" else "%d" for kind in types]
-        self._format = ",".join(fields) + "\n"
-        header = ",".join(f'"{name}"' for name in ("time", *columns)) + "\n"
-        os.write(self._fd, header.encode())
-        self._last_flush = clock.monotonic()
-        self._total_steps = total_steps
-        self.stepped(0, time, values)
-
-    def stepped(self, step: int, time: float, values: np.ndarray) -> None:
-        if step % self.decimation and step != self._total_steps:
-            return
-        pending = self._pending
-        pending.append(self._format % (time, *values.tolist()))
-        if len(pending) >= self.batch_rows or clock.monotonic() - self._last_flush > self.flush_seconds:
-            self.flush()
-
-    def flush(self) -> None:
-        if self._pending and self._fd is not None:
-            data = "".join(self._pending).encode()
-            view = memoryview(data)
-            while view:
-                written = os.write(self._fd, view)
-                view = view[written:]
-            self.rows_written += len(self._pending)
-            self._pending.clear()
-        self._last_flush = clock.monotonic()
-
-    def finished(self, error: BaseException | None) -> None:
-        self.flush()
-        if self._fd is not None:
-            os.close(self._fd)
-            self._fd = None
 
 
 class Recorder:

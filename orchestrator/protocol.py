@@ -18,6 +18,7 @@ __all__ = [
     "Connection",
     "MasterError",
     "Observer",
+    "OutputFailed",
     "Slave",
     "StepFailed",
     "steps_between",
@@ -38,6 +39,11 @@ class StepFailed(Exception):
         self.instance, self.time, self.status, self.detail = instance, time, status, detail
         message = f"{instance} returned {status} at t = {time:.9g}"
         super().__init__(f"{message}: {detail}" if detail else message)
+
+
+class OutputFailed(Exception):
+    """A result file could not be written (disk full, an I/O error); the run stops, the
+    file keeps its complete rows."""
 
 
 class Slave(Protocol):

@@ -22,6 +22,7 @@ __all__ = [
     "open_execution",
     "parse_assignment",
     "prepared_system",
+    "refuse_output_over_inputs",
     "resolve_connections",
     "run_components",
     "simulate",
@@ -92,6 +93,8 @@ def simulate(
     ``algorithm`` and ``system``.  With ``record=False`` nothing is kept in memory and
     None is returned (for long runs streamed to CSV).
     """
+    if output is not None:
+        refuse_output_over_inputs(Path(output), [Path(system), *(Path(p) for p in (replace or {}).values())])
     with prepared_system(
         system, stop_time, step_size, parameters, parameter_set, replace, connect, unconnected,
         default_stop_time=default_stop_time, default_step_size=default_step_size,
@@ -113,6 +116,16 @@ def simulate(
             observers=observers,
             label=prepared.label,
         )
+
+
+def refuse_output_over_inputs(output: Path, inputs: Sequence[Path]) -> None:
+    """A result file may not replace a file the run reads (the system, an FMU)."""
+    import os
+
+    for path in inputs:
+        same = os.path.exists(output) and os.path.exists(path) and os.path.samefile(output, path)
+        if same or os.path.abspath(output) == os.path.abspath(path):
+            raise MasterError(f"--output {output}: that is an input of the run ({path}); choose another file")
 
 
 def decimation_for(output_interval: float | None, step_size: float) -> int:

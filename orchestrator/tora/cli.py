@@ -17,7 +17,7 @@ from typing import Callable, Sequence
 from fmus.pythonfmu_compat import FmuBuildError
 
 from .. import __version__
-from ..protocol import ALGORITHMS, MasterError, StepFailed
+from ..protocol import ALGORITHMS, MasterError, OutputFailed, StepFailed
 from .constants import DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME
 
 __all__ = ["main"]
@@ -245,6 +245,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"tora-cosim: run failed: {error}; rows up to the failure are kept", file=sys.stderr)
+        return EXIT_FAILED
+    except OutputFailed as error:
+        if args.debug:
+            raise
+        print(f"tora-cosim: cannot write the results: {error}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt as interruption:
         reason = f" ({interruption})" if str(interruption) else ""
