@@ -4,7 +4,6 @@ disk full as one line, no leaked descriptor."""
 from __future__ import annotations
 
 import os
-import random
 import signal
 import subprocess
 import sys
