@@ -9,7 +9,6 @@ from __future__ import annotations
 import ctypes
 import logging
 import math
-import shutil
 import weakref
 import zipfile
 from collections import deque
@@ -18,6 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .archives import MAX_XML_BYTES, check_member_name, extracted, read_member, remove_extracted
 from .protocol import MasterError, StepFailed
 
 __all__ = ["FmuError", "FmuRefused", "FmuSlave", "extracted", "parse_value", "read_fmu_description", "remove_extracted"]
@@ -39,37 +39,8 @@ class FmuRefused(MasterError):
     being set, initialization (e.g. a parameter out of range)."""
 
 
-_EXTRACTED: dict[str, Path] = {}
-
-
-def extracted(path: Path) -> Path:
-    """The FMU extracted once per content and process.
-
-    Every extraction to a new folder would load the FMU's library again from a new
-    path, and pythonfmu libraries can never be unloaded: a thousand instances would
-    map a thousand copies.  Folders are removed when the process exits.
-    """
-    import atexit
-    import hashlib
-
-    from fmpy import extract
-
-    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    folder = _EXTRACTED.get(digest)
-    if folder is None or not folder.exists():
-        if not _EXTRACTED:
-            atexit.register(remove_extracted)
-        folder = Path(extract(path))
-        _EXTRACTED[digest] = folder
-    return folder
-
-
-def remove_extracted() -> None:
-    """Remove every folder :func:`extracted` made (at exit, or when no FMU is loaded)."""
-    for folder in _EXTRACTED.values():
-        shutil.rmtree(folder, ignore_errors=True)
-    _EXTRACTED.clear()
-
+#: FMI 2.0 Integers are 32-bit C ints.
+INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 
 def read_fmu_description(path: Path):
     """The model description of an FMI 2.0 co-simulation FMU, or a one-line FmuError."""
@@ -84,7 +55,9 @@ def read_fmu_description(path: Path):
         raise FmuError(f"{path}: not an FMU (not a zip archive)")
     try:
         with zipfile.ZipFile(path) as archive:
-            xml = archive.read("modelDescription.xml")
+            for name in archive.namelist():
+                check_member_name(name, path)
+            xml = read_member(archive, "modelDescription.xml", path, MAX_XML_BYTES)
     except KeyError:
         raise FmuError(f"{path}: not an FMU (no modelDescription.xml)") from None
     except (zipfile.BadZipFile, OSError, EOFError, RuntimeError, ValueError, NotImplementedError) as error:
@@ -101,14 +74,23 @@ def read_fmu_description(path: Path):
     if root.find("CoSimulation") is None:
         raise FmuError(f"{path}: model exchange only; this master needs an FMI 2.0 co-simulation FMU")
     try:
-        return read_model_description(path, validate=False)
+        description = read_model_description(path, validate=False)
     except Exception as error:  # lxml and fmpy raise many kinds
         first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise FmuError(f"{path}: unreadable modelDescription.xml ({first_line})") from None
+    identifier = description.coSimulation.modelIdentifier or ""
+    if not identifier or any(bad in identifier for bad in ("/", "\\", "..", ":", "\x00")):
+        raise FmuError(f"{path}: modelIdentifier {identifier!r} is not a plain file name (it names the binary"
+                       " inside the FMU)")
+    return description
 
 
 def parse_value(kind: str, value: object, where: str):
-    """A start value from text or Python, checked against the variable type."""
+    """A start value from text or Python, checked against the variable type; an
+    Integer must fit FMI's 32 bits, a value an SSP bound as another type is refused."""
+    bound = getattr(value, "ssp_type", None)
+    if bound is not None and bound != kind and {bound, kind} != {"Integer", "Enumeration"}:
+        raise MasterError(f"{where}: the system file binds an ssv:{bound} value ({value!s}) to this {kind} variable")
     if kind == "Real":
         try:
             return float(value)
@@ -125,12 +107,18 @@ def parse_value(kind: str, value: object, where: str):
         raise MasterError(f"{where}: {value!r} is not a Boolean (use true or false)")
     if kind in ("Integer", "Enumeration"):
         try:
-            number = float(value)
-        except (TypeError, ValueError):
-            raise MasterError(f"{where}: {value!r} is not an Integer") from None
-        if not number.is_integer():
+            number = int(str(value).strip()) if not isinstance(value, (int, float)) else value
+        except ValueError:
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise MasterError(f"{where}: {value!r} is not an Integer") from None
+        if isinstance(number, float) and not number.is_integer():
             raise MasterError(f"{where}: {value!r} is not an Integer")
-        return int(number)
+        number = int(number)
+        if not INT32_MIN <= number <= INT32_MAX:
+            raise MasterError(f"{where}: {value!r} is outside the 32-bit Integer range [{INT32_MIN}, {INT32_MAX}]")
+        return number
     if kind == "String":
         return str(value)
     raise MasterError(f"{where}: variables of type {kind} are not supported")
@@ -217,6 +205,7 @@ class FmuSlave:
         self.messages: deque[tuple[int, str]] = deque(maxlen=50)
         self._logging_on = logging_on
         self._unzip_dir = extracted(self.path)
+        self._check_binary()
         self._instantiated = False
         self._freed = False
         self._fatal = False
@@ -231,6 +220,16 @@ class FmuSlave:
             raise FmuError(f"{self.path}: cannot load its binary for this platform ({error})") from None
         self._functions = self.fmu._functions
         self._component = None
+
+    def _check_binary(self) -> None:
+        """A damaged or foreign binary is refused before fmpy loads it (see orchestrator.binaries)."""
+        from fmpy import platform, sharedLibraryExtension
+
+        from .binaries import check_shared_library
+
+        identifier = self.description.coSimulation.modelIdentifier
+        binary = Path(self._unzip_dir) / "binaries" / platform / f"{identifier}{sharedLibraryExtension}"
+        check_shared_library(binary, f"{self.path}: binaries/{platform}/{binary.name}")
 
     # -- variables ---------------------------------------------------------------------
     def _variable(self, name: str):

@@ -23,6 +23,7 @@ first on every component, for the masters that cannot choose.
 
 from __future__ import annotations
 
+import math
 import shutil
 import tempfile
 import zipfile
@@ -32,11 +33,13 @@ from typing import Iterable, Sequence
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
+from .archives import MAX_FMU_BYTES, check_member_name, extract_checked, read_member
 from .master import Connection, MasterError
 
 __all__ = [
     "ComponentSpec",
     "LoadedSystem",
+    "BoundValue",
     "SspError",
     "SystemSpec",
     "load_ssp",
@@ -55,6 +58,22 @@ PARAMETER_SET_ANNOTATION = "org.tora-cosim.parameter-set"
 
 class SspError(MasterError):
     """An SSP file that cannot be read as a system; the message names the file."""
+
+
+class BoundValue(str):
+    """A parameter value as an SSP binds it: its text, and ``ssp_type``, the ssv
+    element it came in (Real, Integer, Boolean, String, Enumeration), which must fit
+    the variable it is applied to (see :func:`orchestrator.fmu_slave.parse_value`)."""
+
+    ssp_type: str
+
+    def __new__(cls, text: str, ssp_type: str) -> "BoundValue":
+        value = super().__new__(cls, text)
+        value.ssp_type = ssp_type
+        return value
+
+    def __reduce__(self):  # pickled to sweep workers as its text and type
+        return BoundValue, (str(self), self.ssp_type)
 
 
 @dataclass
@@ -95,7 +114,10 @@ def _q(prefix: str, tag: str) -> str:
 
 
 def _typed_value(parent: ET.Element, prefix: str, value: object) -> None:
-    if isinstance(value, bool):
+    bound = getattr(value, "ssp_type", None)
+    if bound is not None:  # read from an SSP: written back as it came
+        ET.SubElement(parent, _q(prefix, bound), value=str(value))
+    elif isinstance(value, bool):
         ET.SubElement(parent, _q(prefix, "Boolean"), value="true" if value else "false")
     elif isinstance(value, int):
         ET.SubElement(parent, _q(prefix, "Integer"), value=str(value))
@@ -231,8 +253,8 @@ def load_ssp(path: Path) -> LoadedSystem:
             names = set(archive.namelist())
             if "SystemStructure.ssd" not in names:
                 raise SspError(f"{path}: not an SSP (no SystemStructure.ssd)")
-            ssd_text = archive.read("SystemStructure.ssd")
-    except (zipfile.BadZipFile, OSError) as error:
+            ssd_text = read_member(archive, "SystemStructure.ssd", path)
+    except (zipfile.BadZipFile, OSError, EOFError, RuntimeError, ValueError, NotImplementedError) as error:
         raise SspError(f"{path}: not an SSP ({error})") from None
     _validate_ssd(path)
     root = ET.fromstring(ssd_text)
@@ -246,9 +268,10 @@ def load_ssp(path: Path) -> LoadedSystem:
                 if element.tag != _q("ssd", "Component"):
                     raise SspError(f"{path}: element {name!r}: nested systems and signal dictionaries are not supported")
                 source = element.get("source", "")
+                check_member_name(source, path, f"component {name!r}: source")
                 if source not in names:
                     raise SspError(f"{path}: component {name!r} refers to {source!r}, which is not in the archive")
-                archive.extract(source, folder)
+                extract_checked(path, folder, [source], MAX_FMU_BYTES)
                 start_values, named = _bindings(element, archive, path)
                 for set_name, values in named.items():
                     parameter_sets.setdefault(set_name, {})[name] = values
@@ -266,7 +289,7 @@ def load_ssp(path: Path) -> LoadedSystem:
             connections.append(
                 Connection(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
             )
-        step_size, start_time, stop_time = _experiment(root)
+        step_size, start_time, stop_time = _experiment(root, path)
         name = xml_system.get("name") or root.get("name") or path.stem
         spec = SystemSpec(name, components, connections, step_size, start_time, stop_time, parameter_sets)
         return LoadedSystem(spec, folder)
@@ -299,8 +322,9 @@ def _bindings(element: ET.Element, archive: zipfile.ZipFile, path: Path):
         sets = binding.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
         source = binding.get("source")
         if source is not None:
+            check_member_name(source, path, f"parameter binding of {element.get('name')!r}: source")
             try:
-                sets.append(ET.fromstring(archive.read(source)))
+                sets.append(ET.fromstring(read_member(archive, source, path)))
             except KeyError:
                 raise SspError(f"{path}: parameter binding of {element.get('name')!r} refers to missing {source!r}") from None
         for parameter_set in sets:
@@ -311,7 +335,7 @@ def _bindings(element: ET.Element, archive: zipfile.ZipFile, path: Path):
                     name = name[len(prefix):]
                 typed = next(iter(parameter), None)
                 if typed is not None:
-                    values[name] = typed.get("value")
+                    values[name] = BoundValue(typed.get("value", ""), typed.tag.rpartition("}")[2])
             if on_request:
                 named.setdefault(parameter_set.get("name", "unnamed"), {}).update(values)
             else:
@@ -319,16 +343,32 @@ def _bindings(element: ET.Element, archive: zipfile.ZipFile, path: Path):
     return always, named
 
 
-def _experiment(root: ET.Element) -> tuple[float | None, float, float | None]:
-    """Step size (osp:FixedStepAlgorithm), start and stop time of ssd:DefaultExperiment."""
+def _experiment(root: ET.Element, path: Path) -> tuple[float | None, float, float | None]:
+    """Step size (osp:FixedStepAlgorithm), start and stop time of ssd:DefaultExperiment;
+    a value that is not a finite number, or a step that is not positive, is refused."""
     experiment = root.find("ssd:DefaultExperiment", NS)
     if experiment is None:
         return None, 0.0, None
-    start = float(experiment.get("startTime", "0"))
-    stop = experiment.get("stopTime")
+
+    def number(element, attribute):
+        text = element.get(attribute) if element is not None else None
+        if text is None:
+            return None
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value):
+            raise SspError(f"{path}: {attribute}={text!r} is not a finite number")
+        return value
+
+    start = number(experiment, "startTime")
+    stop = number(experiment, "stopTime")
     algorithm = experiment.find(".//osp:FixedStepAlgorithm", NS)
-    step = float(algorithm.get("baseStepSize")) if algorithm is not None and algorithm.get("baseStepSize") else None
-    return step, start, float(stop) if stop is not None else None
+    step = number(algorithm, "baseStepSize")
+    if step is not None and step <= 0.0:
+        raise SspError(f"{path}: baseStepSize={algorithm.get('baseStepSize')!r} must be a positive number of seconds")
+    return step, start if start is not None else 0.0, stop
 
 
 def fmu_connectors(fmu_variables: Iterable, connected_inputs: Sequence[str]) -> list[tuple[str, str, str]]:

@@ -34,6 +34,8 @@ from typing import Sequence
 
 import numpy as np
 
+from .binaries import check_shared_library
+
 __all__ = ["CHUNK", "Kernel", "cache_folder", "kernel_for", "kernel_problem", "library"]
 
 LOG = logging.getLogger("tora_cosim.stepper")
@@ -88,6 +90,7 @@ def _load(compiler: str, folder: str):
     """(library, None) or (None, why); cached, so each problem is reported once."""
     try:
         path = _build(shlex.split(compiler), Path(folder))
+        check_shared_library(path, f"C stepping kernel {path}")
         lib = ctypes.CDLL(str(path))
         run = lib.tora_cosim_run
     except CompilerMissing as error:
@@ -125,7 +128,7 @@ def _build(command: list[str], folder: Path) -> Path:
                  f"{stat.st_size} {stat.st_mtime_ns}", shlex.join(command[1:] + CFLAGS)):
         digest.update(part if isinstance(part, bytes) else part.encode())
     target = folder / f"stepper-{digest.hexdigest()[:20]}.so"
-    if target.exists():
+    if _intact(target):
         return target
     folder.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=".stepper-", suffix=".so", dir=folder)
@@ -135,11 +138,47 @@ def _build(command: list[str], folder: Path) -> Path:
                                 capture_output=True, text=True, timeout=120)
         if result.returncode != 0:
             raise RuntimeError(f"{shlex.join(command)} failed on {SOURCE.name}: {_compiler_errors(result.stderr)}")
+        _record_hash(Path(temporary), _hash_file(target))
         os.replace(temporary, target)
     finally:
         if os.path.exists(temporary):
             os.unlink(temporary)
     return target
+
+
+def _hash_file(library: Path) -> Path:
+    """Where the SHA-256 of a cached library is recorded when it is built."""
+    return library.with_name(library.name + ".sha256")
+
+
+def _record_hash(built: Path, record: Path) -> None:
+    handle, temporary = tempfile.mkstemp(prefix=".stepper-", suffix=".sha256", dir=record.parent)
+    with os.fdopen(handle, "w") as stream:
+        stream.write(hashlib.sha256(built.read_bytes()).hexdigest() + "\n")
+    os.replace(temporary, record)
+
+
+def _intact(library: Path) -> bool:
+    """True if the cached library is there and its bytes have the hash recorded at its
+    build.  A damaged one (truncated by a full disk, overwritten) would kill the process
+    with SIGBUS when loaded: it is removed and rebuilt instead."""
+    record = _hash_file(library)
+    try:
+        expected = record.read_text().strip()
+        actual = hashlib.sha256(library.read_bytes()).hexdigest()
+    except OSError:
+        actual, expected = "", "missing"
+    if actual == expected:
+        return True
+    if library.exists() or record.exists():
+        level = logging.WARNING if record.exists() else logging.DEBUG  # no record: a cache of an older version
+        LOG.log(level, "the cached C stepping kernel %s is damaged or unverified; rebuilding it", library)
+        for path in (library, record):
+            try:
+                path.unlink()
+            except OSError:
+                pass
+    return False
 
 
 # -- the kernel ------------------------------------------------------------------------------------

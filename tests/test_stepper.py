@@ -351,9 +351,10 @@ def test_a_kernel_that_does_not_compile_is_a_warning_and_the_run_goes_on_in_pyth
 def test_the_library_is_built_once_into_the_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     assert stepper.library() is not None
-    built = list((tmp_path / "tora-cosim").iterdir())
-    assert len(built) == 1 and built[0].name.startswith("stepper-") and built[0].suffix == ".so"
+    built = sorted((tmp_path / "tora-cosim").iterdir())  # the library and the hash recorded at its build
+    assert len(built) == 2 and built[0].name.startswith("stepper-") and built[0].suffix == ".so"
+    assert built[1].name == built[0].name + ".sha256"
     stepper._load.cache_clear()
     mtime = built[0].stat().st_mtime_ns
     assert stepper.library() is not None
-    assert list((tmp_path / "tora-cosim").iterdir()) == built and built[0].stat().st_mtime_ns == mtime
+    assert sorted((tmp_path / "tora-cosim").iterdir()) == built and built[0].stat().st_mtime_ns == mtime
