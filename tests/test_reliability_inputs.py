@@ -34,6 +34,13 @@ def _one_line_exit_2(code: int, err: str, *expected: str) -> None:
         assert text in err, err
 
 
+def _replacing(entry: str, old: str, new: str):
+    """An edit for _rewritten: in ``entry``, ``old`` becomes ``new``."""
+    def edit(name: str, data: bytes) -> bytes:
+        return data.replace(old.encode(), new.encode()) if name == entry else data
+    return edit
+
+
 def _rewritten(source: Path, target: Path, rename=None, edit=None, extra=()) -> Path:
     """A copy of a zip archive with entries renamed/edited and extra entries added."""
     with zipfile.ZipFile(source) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
@@ -69,8 +76,7 @@ def test_a_component_source_outside_the_archive_is_refused(system_file, tmp_path
     if target is not None:
         target.write_bytes(b"not read")  # the host file it would have loaded
     plant = zipfile.ZipFile(system_file).read("resources/ToraPlant.fmu")
-    edit = (lambda name, data: data.replace(b'source="resources/ToraPlant.fmu"', f'source="{source}"'.encode())
-            if name == "SystemStructure.ssd" else data)
+    edit = _replacing("SystemStructure.ssd", 'source="resources/ToraPlant.fmu"', f'source="{source}"')
     bad = _rewritten(system_file, tmp_path / "bad.ssp", edit=edit, extra=[(source, plant)])
     code, err = _run(bad, tmp_path, capsys)
     _one_line_exit_2(code, err, str(bad), reason, "only paths inside the archive")
@@ -78,8 +84,7 @@ def test_a_component_source_outside_the_archive_is_refused(system_file, tmp_path
 
 @pytest.mark.parametrize("identifier", ["../ToraPlant", "binaries/ToraPlant", "..\\ToraPlant", "C:ToraPlant"])
 def test_a_model_identifier_that_is_not_a_file_name_is_refused(built, tmp_path, capsys, system_file, identifier):
-    edit = (lambda name, data: data.replace(b'modelIdentifier="ToraPlant"', f'modelIdentifier="{identifier}"'.encode())
-            if name == "modelDescription.xml" else data)
+    edit = _replacing("modelDescription.xml", 'modelIdentifier="ToraPlant"', f'modelIdentifier="{identifier}"')
     fmu = _rewritten(built / "ToraPlant.fmu", tmp_path / "evil.fmu", edit=edit)
     code, err = _run(system_file, tmp_path, capsys, "--plant", str(fmu))
     _one_line_exit_2(code, err, "modelIdentifier", "is not a plain file name")
@@ -174,8 +179,7 @@ def test_an_ssp_binding_of_the_right_type_is_taken(built, tmp_path, capsys):
 @pytest.mark.parametrize("step, message", [("0", "must be a positive number"), ("-0.001", "must be a positive"),
                                            ("abc", "is not a finite number"), ("nan", "is not a finite number")])
 def test_a_base_step_that_is_not_positive_is_refused(system_file, tmp_path, capsys, step, message):
-    edit = (lambda name, data: data.replace(b'baseStepSize="0.001"', f'baseStepSize="{step}"'.encode())
-            if name == "SystemStructure.ssd" else data)
+    edit = _replacing("SystemStructure.ssd", 'baseStepSize="0.001"', f'baseStepSize="{step}"')
     bad = _rewritten(system_file, tmp_path / "step.ssp", edit=edit)
     code, err = _run(bad, tmp_path, capsys)
     _one_line_exit_2(code, err, f"baseStepSize={step!r}", message)
