@@ -129,7 +129,8 @@ def extract_checked(path: Path, folder: Path, members: list[str] | None = None,
         raise MasterError(f"{path}: cannot unpack it into {folder} ({error.strerror or error})") from None
 
 
-_EXTRACTED: dict[str, Path] = {}
+_EXTRACTED: dict[str, tuple[Path, int]] = {}  # content digest -> (folder, pid of the process that made it)
+_CLEANUP_REGISTERED: dict[int, bool] = {}
 
 
 def extracted(path: Path) -> Path:
@@ -145,12 +146,18 @@ def extracted(path: Path) -> Path:
 
     with open(path, "rb") as stream:
         digest = hashlib.file_digest(stream, "sha256").hexdigest()
-    folder = _EXTRACTED.get(digest)
+    folder, owner = _EXTRACTED.get(digest, (None, None))
     if folder is None or not folder.exists():
-        if not _EXTRACTED:
+        if not _CLEANUP_REGISTERED.get(os.getpid()):
+            # atexit for this process; multiprocessing's exit hook for its worker
+            # processes, which end with os._exit and never run atexit.
             atexit.register(remove_extracted)
+            from multiprocessing import util
+
+            util.Finalize(None, remove_extracted, exitpriority=0)
+            _CLEANUP_REGISTERED[os.getpid()] = True
         folder = Path(tempfile.mkdtemp(prefix="tora-fmu-"))
-        _EXTRACTED[digest] = folder  # registered first: removed at exit whatever happens next
+        _EXTRACTED[digest] = (folder, os.getpid())  # registered first: removed at exit whatever happens next
         try:
             extract_checked(Path(path), folder)
         except BaseException:
@@ -161,7 +168,23 @@ def extracted(path: Path) -> Path:
 
 
 def remove_extracted() -> None:
-    """Remove every folder :func:`extracted` made (at exit, or when no FMU is loaded)."""
-    for folder in _EXTRACTED.values():
-        shutil.rmtree(folder, ignore_errors=True)
-    _EXTRACTED.clear()
+    """Remove every folder :func:`extracted` made in this process (at exit, or when no
+    FMU is loaded); a forked child leaves its parent's folders alone.  Ctrl-C and
+    SIGTERM wait while it runs (at exit they would leave half a folder and a
+    traceback)."""
+    import signal
+    import threading
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = {}
+    if main:
+        for number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            previous[number] = signal.signal(number, signal.SIG_IGN)
+    try:
+        for digest, (folder, owner) in list(_EXTRACTED.items()):
+            if owner == os.getpid():
+                shutil.rmtree(folder, ignore_errors=True)
+            del _EXTRACTED[digest]
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler if handler is not None else signal.SIG_DFL)

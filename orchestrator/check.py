@@ -16,6 +16,7 @@ caller's knowledge; see :mod:`orchestrator.tora.references`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -45,6 +46,7 @@ class CheckReport:
     reference: Path
     signals: list[SignalCheck] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  # e.g. compared on the overlap only
 
     @property
     def passed(self) -> bool:
@@ -60,6 +62,7 @@ class CheckReport:
     def describe(self) -> str:
         lines = [f"reference {self.reference}: {'PASS' if self.passed else 'FAIL'}"]
         lines += [f"  {problem}" for problem in self.problems]
+        lines += [f"  note: {note}" for note in self.notes]
         for s in sorted(self.signals, key=lambda s: s.name):
             verdict = "ok " if s.passed else "BAD"
             lines.append(
@@ -73,24 +76,47 @@ class CheckReport:
 
 
 def read_cross_check_csv(path: Path) -> np.ndarray:
-    """A CSV with a quoted header and numeric rows, as a structured array (time first)."""
+    """A CSV with a quoted header and numeric rows, as a structured array (time first).
+
+    Refused with a one-line MasterError (so ``check`` exits 2, not 1): a file that is
+    not a regular file (a FIFO would block), whose last line is incomplete, a row
+    with a field too few or too many, a non-numeric value, and times that do not
+    increase from row to row (duplicated rows)."""
+    import io
+
     import pandas as pd
 
+    from .csvfile import read_complete_lines
+
     path = Path(path)
-    if not path.exists():
-        raise MasterError(f"{path}: no such file")
+    data = read_complete_lines(path)
     try:
-        frame = pd.read_csv(path)
+        frame = pd.read_csv(io.BytesIO(data))
     except Exception as error:
         raise MasterError(f"{path}: not a readable CSV ({str(error).splitlines()[0]})") from None
     if frame.empty or frame.columns[0] != "time":
         raise MasterError(f"{path}: not a result file (the first column must be 'time')")
+    separators = len(frame.columns) - 1
+    for number, line in enumerate(data.split(b"\n")[1:-1], start=2):
+        if line.count(b",") != separators:
+            raise MasterError(f"{path}: line {number} has {line.count(b',') + 1} fields, the header {separators + 1}")
     try:
         values = frame.to_numpy(dtype=float)
     except ValueError:
         raise MasterError(f"{path}: has non-numeric values") from None
+    steps = np.diff(values[:, 0])
+    if not np.all(steps > 0):
+        bad = int(np.argmin(steps > 0))
+        raise MasterError(f"{path}: the time does not increase from line {bad + 2} to line {bad + 3} "
+                          f"({values[bad, 0]!r} -> {values[bad + 1, 0]!r}: duplicated or out-of-order rows)")
     dtype = np.dtype([(str(name), np.float64) for name in frame.columns])
     return np.rec.fromarrays(values.T, dtype=dtype)
+
+
+def _tolerance(name: str, value: float) -> float:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise MasterError(f"--{name} {value!r}: a tolerance must be a finite number >= 0")
+    return float(value)
 
 
 def check_result(
@@ -99,19 +125,30 @@ def check_result(
     instance: str | None = None,
     atol: float = 1e-6,
     rtol: float = 0.0,
+    overlap: bool = False,
 ) -> CheckReport:
-    """Check one result file against one reference file."""
+    """Check one result file against one reference file.
+
+    A result that covers less time than the reference is refused (MasterError),
+    unless ``overlap``: then only the reference's samples inside the result's time
+    range are compared (a short smoke run against long references)."""
     from fmpy.util import validate_signal
 
+    atol, rtol = _tolerance("atol", atol), _tolerance("rtol", rtol)
     result = read_cross_check_csv(result_path)
     reference = read_cross_check_csv(reference_path)
     report = CheckReport(Path(reference_path))
     t_res, t_ref = result["time"], reference["time"]
+    covered = f"{result_path} covers {t_res[0]:g}..{t_res[-1]:g} s, the reference {t_ref[0]:g}..{t_ref[-1]:g} s"
     if t_res[-1] < t_ref[-1] - 1e-9 or t_res[0] > t_ref[0] + 1e-9:
-        report.problems.append(
-            f"result covers {t_res[0]:g}..{t_res[-1]:g} s, the reference {t_ref[0]:g}..{t_ref[-1]:g} s"
-        )
-        return report
+        inside = (t_ref >= t_res[0] - 1e-9) & (t_ref <= t_res[-1] + 1e-9)
+        if not overlap:
+            raise MasterError(f"{covered}; check the overlapping part with --overlap")
+        if np.count_nonzero(inside) < 2:
+            raise MasterError(f"{covered}: they do not overlap")
+        reference = reference[inside]
+        t_ref = reference["time"]
+        report.notes.append(f"compared on the overlap {t_ref[0]:g}..{t_ref[-1]:g} s only")
     for name in reference.dtype.names[1:]:
         column = name if instance is None or "." in name else f"{instance}.{name}"
         if column not in result.dtype.names:
@@ -132,6 +169,7 @@ def check_result(
 
 
 def check_all(
-    result_path: Path, references: Sequence[tuple[Path, str | None]], atol: float, rtol: float
+    result_path: Path, references: Sequence[tuple[Path, str | None]], atol: float, rtol: float,
+    overlap: bool = False,
 ) -> list[CheckReport]:
-    return [check_result(result_path, path, instance, atol, rtol) for path, instance in references]
+    return [check_result(result_path, path, instance, atol, rtol, overlap) for path, instance in references]

@@ -18,7 +18,7 @@ from typing import Sequence
 import numpy as np
 
 from .archives import MAX_XML_BYTES, check_member_name, extracted, read_member, remove_extracted
-from .protocol import MasterError, StepFailed
+from .protocol import MasterError, StepFailed, did_you_mean
 
 __all__ = ["FmuError", "FmuRefused", "FmuSlave", "extracted", "parse_value", "read_fmu_description", "remove_extracted"]
 
@@ -236,7 +236,8 @@ class FmuSlave:
         try:
             return self.variables[name]
         except KeyError:
-            raise MasterError(f"{self.name}.{name}: no such variable in {self.path.name}") from None
+            hint = did_you_mean(name, list(self.variables))
+            raise MasterError(f"{self.name}.{name}: no such variable in {self.path.name}{hint}") from None
 
     def variable_type(self, name: str) -> str:
         return self._variable(name).type

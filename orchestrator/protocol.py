@@ -21,6 +21,7 @@ __all__ = [
     "OutputFailed",
     "Slave",
     "StepFailed",
+    "did_you_mean",
     "steps_between",
 ]
 
@@ -120,6 +121,16 @@ class Connection:
 
     def __str__(self) -> str:
         return f"{self.source_instance}.{self.source_variable} -> {self.target_instance}.{self.target_variable}"
+
+
+def did_you_mean(name: str, candidates: Sequence[str]) -> str:
+    """' (did you mean 'X'?)' for the closest candidate (case differences first), else ''."""
+    import difflib
+
+    candidates = list(candidates)
+    folded = [c for c in candidates if c.lower() == name.lower()]
+    close = folded or difflib.get_close_matches(name, candidates, n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def steps_between(start_time: float, stop_time: float, step_size: float) -> int:

@@ -14,6 +14,7 @@ from typing import Iterable, Iterator, Mapping, Sequence
 from .fmu_slave import FmuSlave, read_fmu_description
 from .master import Connection, Execution, MasterError
 from .observers import CsvWriter, ProgressBar, Recorder
+from .protocol import did_you_mean
 from .ssp import load_ssp
 
 __all__ = [
@@ -178,7 +179,8 @@ def prepared_system(
         for name, value in (parameters or {}).items():
             instance, variable = split_instance_variable(name)
             if instance not in start_values:
-                raise MasterError(f"--set {name}: there is no instance {instance!r} in {path.name}")
+                hint = did_you_mean(instance, list(start_values))
+                raise MasterError(f"--set {name}: there is no instance {instance!r} in {path.name}{hint}")
             start_values[instance][variable] = value
         connections = resolve_connections(spec.connections, replaced, connect, unconnected)
         step = _first_given(step_size, spec.step_size, default_step_size, what=f"{path.name}: step size")

@@ -37,7 +37,8 @@ _DEFAULTS = {"default_stop_time": DEFAULT_STOP_TIME, "default_step_size": DEFAUL
 def simulate(system: str | Path | None = None, **options):
     """Co-simulate an SSP system and return its results as a pandas DataFrame.
 
-    ``system`` is an .ssp path (default: build/ToraClosedLoop.ssp, built if missing);
+    ``system`` is an .ssp path (default: :func:`default_system`, built on first use in the
+    per-user cache ``~/.cache/tora-cosim/<version>/build/``, never in the working folder);
     the options are those of :func:`orchestrator.session.simulate` (``stop_time``,
     ``step_size``, ``parameters``, ``algorithm``, ``parameter_set``, ``replace``,
     ``connect``, ``unconnected``, ``output``, ``record``, ``output_interval``,

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
 from pathlib import Path
 from typing import Callable, Sequence
@@ -50,8 +51,10 @@ def _build(args) -> int:
 
 
 def _add_run(sub) -> None:
-    p = sub.add_parser("run", help="co-simulate a system (default: the built ToraClosedLoop)")
-    p.add_argument("--system", type=Path, help="SSP file (default: build/ToraClosedLoop.ssp, built if missing)")
+    p = sub.add_parser("run", help="co-simulate a system (default: the built ToraClosedLoop)",
+                       description="Co-simulate an SSP system and stream the results to a CSV file.",
+                       epilog=RUN_EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--system", type=Path, help="SSP file (default: ToraClosedLoop.ssp built on first use in the user cache)")
     p.add_argument("--stop-time", type=float, default=None, help="stop time in s (default: the SSP's, else 30)")
     p.add_argument("--step-size", type=float, default=None, help="communication step in s (default: the SSP's, else 0.001)")
     p.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel", help="coupling (default: gauss-seidel)")
@@ -110,7 +113,7 @@ def _add_reproduce(sub) -> None:
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results/)")
     p.add_argument("--stop-time", type=float, default=None,
                    help=f"stop time in s (default: {DEFAULT_STOP_TIME:g}; for the stability map: its own, shorter)")
-    p.add_argument("--system", type=Path, help="SSP file (default: build/ToraClosedLoop.ssp, built if missing)")
+    p.add_argument("--system", type=Path, help="SSP file (default: ToraClosedLoop.ssp built on first use in the user cache)")
     p.add_argument("--set", dest="assignments", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
                    help="change every run, on top of the scenario's nominal motions (repeatable)")
     p.add_argument("--scenario", help="run only this scenario (default: all; see docs/design.md section 5)")
@@ -157,6 +160,8 @@ def _add_check(sub) -> None:
     p.add_argument("--atol", type=float, default=1e-6, help="strict absolute tolerance (default: 1e-6)")
     p.add_argument("--rtol", type=float, default=0.0,
                    help="strict tolerance relative to each signal's max |reference| (default: 0)")
+    p.add_argument("--overlap", action="store_true",
+                   help="compare a shorter run on the part of the references it covers (a smoke check)")
     p.set_defaults(handler=_check)
 
 
@@ -164,7 +169,8 @@ def _check(args) -> int:
     from .references import check_against_references
 
     selection = {"model": args.model, "scenario": args.scenario, "mode": args.mode}
-    text, passed = check_against_references(args.result, args.reference, args.instance, args.atol, args.rtol, selection)
+    text, passed = check_against_references(args.result, args.reference, args.instance, args.atol, args.rtol, selection,
+                                            args.overlap)
     print(text)
     return 0 if passed else EXIT_FAILED
 
@@ -211,6 +217,22 @@ def _add_sweep(sub) -> None:
 COMMANDS: list[Callable] = [_add_build, _add_run, _add_reproduce, _add_check, _add_references, _add_plot, _add_sweep]
 
 
+RUN_EXAMPLES = """\
+examples:
+  tora-cosim run                                     the default system, 30 s, into results/run.csv
+  tora-cosim run --stop-time 5 --output results/smoke.csv
+  tora-cosim run --set controller.adaptive=false --set plant.m=2.2
+  tora-cosim run --algorithm jacobi --parameter-set jacobi
+  tora-cosim run --system my.ssp --plant other/ToraPlant.fmu --connect plant.beam_angle=controller.q1
+
+Exit status: 0 done, 1 the run failed (an FMU's error, or the result file could not be
+written), 2 bad input, 130 interrupted (Ctrl-C, SIGTERM, SIGHUP); rows so far are kept.
+"""
+
+#: Signals that stop the command like Ctrl-C: a clean stop, exit 130.
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tora-cosim",
@@ -221,12 +243,43 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in COMMANDS:
         add(sub)
+    for subparser in sub.choices.values():  # --debug before or after the subcommand
+        subparser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                               help="show tracebacks and the FMUs' debug log")
     return parser
+
+
+def _parse(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parse; an unknown option gets the subcommand's usage and a "did you mean"."""
+    import difflib
+
+    args, unknown = parser.parse_known_args(argv)
+    if not unknown:
+        return args
+    subparser = _subparsers(parser).get(getattr(args, "command", None), parser)
+    options = [o for action in subparser._actions for o in action.option_strings if o.startswith("--")]
+    hints = []
+    for word in unknown:
+        close = difflib.get_close_matches(word.split("=", 1)[0], options, n=1) if word.startswith("-") else []
+        hints.append(f"{word} (did you mean {close[0]}?)" if close else word)
+    subparser.error(f"unrecognized arguments: {' '.join(hints)}")
+    raise AssertionError("unreachable")  # pragma: no cover - error() exits
+
+
+def _subparsers(parser: argparse.ArgumentParser) -> dict:
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return dict(action.choices)
+    return {}
+
+
+def _interrupt(number, frame) -> None:
+    raise KeyboardInterrupt(f"stopped by signal {signal.Signals(number).name}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = _parse(parser, argv)
     # The CLI shows the FMUs' messages through the FMI log itself (see fmus/support.py).
     os.environ.setdefault("TORA_COSIM_FMU_STDERR", "0")
     logging.basicConfig(
@@ -234,27 +287,36 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(message)s",
         stream=sys.stderr,
     )
+    previous = {number: signal.signal(number, _interrupt) for number in STOP_SIGNALS}
     try:
         return args.handler(args)
     except (MasterError, FmuBuildError) as error:
-        if args.debug:
-            raise
-        print(f"tora-cosim: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
+        return _report(args, EXIT_USAGE, f"error: {error}")
     except StepFailed as error:
-        if args.debug:
-            raise
-        print(f"tora-cosim: run failed: {error}; rows up to the failure are kept", file=sys.stderr)
-        return EXIT_FAILED
+        return _report(args, EXIT_FAILED, f"run failed: {error}; rows up to the failure are kept")
     except OutputFailed as error:
-        if args.debug:
-            raise
-        print(f"tora-cosim: cannot write the results: {error}", file=sys.stderr)
-        return EXIT_FAILED
+        return _report(args, EXIT_FAILED, f"cannot write the results: {error}")
     except KeyboardInterrupt as interruption:
         reason = f" ({interruption})" if str(interruption) else ""
-        print(f"tora-cosim: interrupted{reason}; rows up to the interruption are kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _report(args, EXIT_INTERRUPTED, f"interrupted{reason}; rows up to the interruption are kept")
+    except OSError as error:  # a file or folder the user named: unwritable, missing, full
+        where = f"{error.filename}: " if error.filename else ""
+        return _report(args, EXIT_USAGE, f"error: {where}{error.strerror or error}")
+    except Exception as error:  # a defect: still one line, the traceback with --debug
+        return _report(args, EXIT_FAILED, f"internal error: {type(error).__name__}: {error} (--debug shows where)")
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
+def _report(args, code: int, message: str) -> int:
+    """One line on stderr (with ``--debug`` the traceback first); the exit code."""
+    if args.debug:
+        import traceback
+
+        traceback.print_exc()
+    print(f"tora-cosim: {' '.join(message.split())}", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -38,7 +38,6 @@ from ..fmu_slave import parse_value, read_fmu_description
 from ..protocol import MasterError
 from .api import simulate
 from .constants import (
-    DEFAULT_BUILD_DIR,
     DEFAULT_STEP_SIZE,
     INSTANCE_OF_MODEL,
     JACOBI_PARAMETER_SET,
@@ -59,6 +58,7 @@ __all__ = [
     "default_references",
     "fmpy_command",
     "reference_folder",
+    "refuse_installed_package",
     "regenerate_references",
     "write_references",
 ]
@@ -266,9 +266,12 @@ def write_references(build_dir: Path, fmus_dir: Path, models=REFERENCE_MODELS) -
 
 def regenerate_references(build_dir: Path | None = None, fmus_dir: Path | None = None) -> list[Path]:
     """``tora-cosim references``: build the FMUs (unless a build folder is given),
-    rewrite the reference sets under ``fmus_dir``."""
+    rewrite the reference sets under ``fmus_dir`` (default: the fmus package of a
+    source checkout; refused in an installed one)."""
     from .system import build_default_system
 
+    if fmus_dir is None:
+        refuse_installed_package(FMU_FOLDER)
     if build_dir is None:
         build_dir = DEFAULT_BUILD_DIR
         build_default_system(build_dir)
@@ -370,18 +373,34 @@ def check_against_references(
     atol: float,
     rtol: float,
     selection: Mapping[str, str | None] | None = None,
+    overlap: bool = False,
 ) -> tuple[str, bool]:
     """``tora-cosim check``: the report to print and whether every reference passed.
 
     Without ``references``: the committed sets for the result (``selection`` may
-    name ``model``, ``scenario`` and ``mode``, see :func:`default_references`)."""
+    name ``model``, ``scenario`` and ``mode``, see :func:`default_references`).  With
+    ``overlap`` a shorter run is compared on the references' overlapping part."""
     if references:
         single = _is_single_fmu(read_cross_check_csv(result))
         pairs = [(path, None if single else instance_for(path, instance)) for path in references]
     else:
         pairs = default_references(result, **{k: v for k, v in (selection or {}).items() if v is not None})
-    reports = check_all(result, pairs, atol, rtol)
+    reports = check_all(result, pairs, atol, rtol, overlap)
     passed = all(report.passed for report in reports)
     lines = [report.describe() for report in reports]
     lines.append("check passed" if passed else "check FAILED")
     return "\n".join(lines), passed
+
+
+def refuse_installed_package(folder: Path) -> None:
+    """The committed references may be rewritten in a source checkout only: in an
+    installed package they are what ``check`` compares with by default, and a
+    rewrite would make every later check pass against the rewriting run."""
+    folder = Path(folder).resolve()
+    installed = any(part in ("site-packages", "dist-packages") for part in folder.parts)
+    if installed or not (folder.parent / "pyproject.toml").exists():
+        raise MasterError(
+            f"{folder}: the fmus package is installed, not a source checkout; 'tora-cosim references' would"
+            " rewrite the references that 'check' uses. Run it in a source checkout, or write them elsewhere"
+            " with --fmus-dir DIR"
+        )

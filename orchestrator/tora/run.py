@@ -52,7 +52,7 @@ def run_and_summarize(
             observers=[guard, tracking],
         )
     wall = clock.perf_counter() - began
-    return summary(system or "build/ToraClosedLoop.ssp", algorithm, tracking, wall, output)
+    return summary(system or "the default system (user cache)", algorithm, tracking, wall, output)
 
 
 def summary(system, algorithm: str, tracking, wall: float, output: Path) -> str:

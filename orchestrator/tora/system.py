@@ -21,7 +21,10 @@ from .constants import (
     SYSTEM_FILE,
 )
 
-__all__ = ["build_default_system", "build_products", "closed_loop_connections", "default_system", "write_closed_loop"]
+__all__ = [
+    "build_default_system", "build_products", "closed_loop_connections", "default_cache", "default_system",
+    "write_closed_loop",
+]
 
 #: What the plant sends to the controller.
 SIGNALS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in AXES]
@@ -85,11 +88,72 @@ def write_closed_loop(path: Path, name: str, fmus: dict[str, Path], instance_of_
     return ssp
 
 
-def default_system(build_dir: Path = DEFAULT_BUILD_DIR) -> Path:
-    """build/ToraClosedLoop.ssp, built first if it is missing."""
-    path = Path(build_dir) / SYSTEM_FILE
-    if not path.exists():
-        build_default_system(Path(build_dir), native=False)  # the C plant is not part of it
+def default_system(build_dir: Path | None = None) -> Path:
+    """The default system file, built first if it is missing or stale.
+
+    Without ``build_dir`` it lives in the per-user cache, never in the caller's
+    working folder: ``$XDG_CACHE_HOME/tora-cosim/<version>/build/`` (default
+    ``~/.cache/tora-cosim/<version>/build/``), rebuilt when the FMU sources change.
+    ``tora-cosim build --out DIR`` puts the FMUs where a user wants them."""
+    if build_dir is not None:
+        path = Path(build_dir) / SYSTEM_FILE
+        if not path.exists():
+            build_default_system(Path(build_dir), native=False)  # the C plant is not part of it
+        return path
+    return _cached_system()
+
+
+def default_cache() -> Path:
+    """Where :func:`default_system` builds: the user cache, one folder per version."""
+    from .. import __version__
+    from ..stepper import cache_folder
+
+    return cache_folder() / __version__ / "build"
+
+
+def _sources_digest() -> str:
+    """A digest of the files the default system is built from (the fmus and controller
+    packages), so that a source checkout never runs FMUs of older sources."""
+    import hashlib
+
+    import controller
+    import fmus
+
+    digest = hashlib.sha256()
+    for package in (fmus, controller):
+        root = Path(package.__file__).resolve().parent
+        for path in sorted(root.rglob("*")):
+            if path.is_file() and "__pycache__" not in path.parts:
+                digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def _cached_system() -> Path:
+    """The system in the user cache: built into a fresh folder beside it and renamed
+    into place, so that concurrent first uses never see half a build."""
+    import shutil
+    import tempfile
+
+    folder = default_cache()
+    path, stamp = folder / SYSTEM_FILE, folder / "sources.sha256"
+    digest = _sources_digest()
+    if path.exists() and stamp.exists() and stamp.read_text().strip() == digest:
+        return path
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    fresh = Path(tempfile.mkdtemp(prefix=".build-", dir=folder.parent))
+    try:
+        build_default_system(fresh, native=False)  # the C plant is not part of it
+        (fresh / "sources.sha256").write_text(digest + "\n")
+        stale = Path(tempfile.mkdtemp(prefix=".stale-", dir=folder.parent))
+        if folder.exists():
+            folder.rename(stale / "build")  # a reader that has it open keeps its files
+        try:
+            fresh.rename(folder)
+        except OSError:  # another process put its build there first: use that one
+            pass
+        shutil.rmtree(stale, ignore_errors=True)
+    finally:
+        shutil.rmtree(fresh, ignore_errors=True)
     return path
 
 
