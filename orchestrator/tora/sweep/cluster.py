@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
+import tempfile
 
 from .spec import SweepError
 from .worker import one_line
@@ -70,8 +72,13 @@ class Cluster:
             if count < 1:
                 raise SweepError("--workers must be at least 1")
             self._quiet()
+            # The workers' temporary files (extracted FMUs) and Dask's scratch space go
+            # to a folder of this sweep, removed on close: a worker that is killed (a
+            # timeout, SIGTERM) cannot clean up itself, and Dask keeps its scratch space.
+            self._scratch = tempfile.mkdtemp(prefix="tora-sweep-workers-")
             import dask
 
+            self._config = dask.config.set({"temporary-directory": self._scratch})  # the scheduler's too
             global _local_clusters
             method = START_METHOD if _local_clusters == 0 else LATER_START_METHOD
             _local_clusters += 1
@@ -79,6 +86,8 @@ class Cluster:
                 _import_what_runs_need()
             with dask.config.set({"distributed.worker.multiprocessing-method": method}):
                 self.cluster = LocalCluster(
+                    env={"TMPDIR": self._scratch},
+                    local_directory=self._scratch,
                     n_workers=count,
                     threads_per_worker=1,
                     processes=True,
@@ -105,5 +114,9 @@ class Cluster:
             if self.cluster is not None:
                 self.cluster.close()
         finally:
+            if getattr(self, "_config", None) is not None:
+                self._config.__exit__(None, None, None)
+            if getattr(self, "_scratch", None):
+                shutil.rmtree(self._scratch, ignore_errors=True)
             if hasattr(self, "_old_level"):
                 logging.getLogger("distributed").setLevel(self._old_level)

@@ -12,6 +12,7 @@ from .runner import SweepResult, sweep
 from .spec import (
     DEFAULT_METRIC,
     DEFAULT_OUT,
+    DEFAULT_RUN_TIMEOUT,
     TIMING_COLUMNS,
     SweepError,
     SweepSpec,
@@ -35,8 +36,10 @@ Rows: the parameters, mode, stop_time, step_size, algorithm, then per axis
 q{1,2,3}_{rms_own_slots, rms_whole_run, max_slot_end_error, acceleration_rms,
 acceleration_median_abs, slots, adaptive_cycles} (orchestrator.metrics.axis_metrics of the
 run alone), mean_* over the axes, wall_time, sim_wall_time, worker, status.
-Rerunning with the same --out redoes only runs that are missing or failed.
-Exit status: 0 if every run is ok, 1 if any failed (the tables are written anyway).
+Rerunning with the same --out redoes only runs that are missing or failed; one sweep at
+a time writes an --out folder (a second one is refused).
+Exit status: 0 if every run is ok, 1 if any failed (the tables are written anyway), 2 bad
+input, 130 interrupted (Ctrl-C, SIGTERM, SIGHUP).
 """
 
 
@@ -74,6 +77,9 @@ def add_subcommand(sub) -> None:
                    help="local worker processes, one thread each (default: one per core)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="use this Dask scheduler instead of a local cluster")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: results/sweep/)")
+    p.add_argument("--timeout", type=float, default=DEFAULT_RUN_TIMEOUT, metavar="SECONDS",
+                   help=f"a run still executing after this long is a 'failed: timeout' row and its worker is "
+                        f"restarted (default: {DEFAULT_RUN_TIMEOUT:g})")
     p.add_argument("--metric", default=DEFAULT_METRIC,
                    help=f"column drawn in the heatmap of a 2-D grid (default: {DEFAULT_METRIC}, the mean over "
                         "q1..q3 of each axis's largest |qN_i - q_i| at its slot ends)")
@@ -92,7 +98,7 @@ def command(args) -> int:
                      modes=args.modes, stop_time=args.stop_time, step_size=args.step_size, algorithm=args.algorithm,
                      parameter_set=args.parameter_set)
     result = sweep(args.system, spec, out=args.out, metric=args.metric, scheduler=args.scheduler,
-                   workers=args.workers, progress=not args.no_progress)
+                   workers=args.workers, progress=not args.no_progress, timeout=args.timeout)
     print(summary(result, args.metric))
     return 0 if result.failed == 0 else 1
 

@@ -22,14 +22,17 @@ def read_journal(out_dir: Path) -> dict[str, dict]:
     rows: dict[str, dict] = {}
     journal = out_dir / JOURNAL
     if journal.exists():
-        with open(journal, encoding="utf-8") as stream:
-            for line in stream:
-                try:
-                    row = json.loads(line)
-                except json.JSONDecodeError:
-                    continue
-                if isinstance(row, dict) and "key" in row:
+        skipped = []
+        with open(journal, "rb") as stream:
+            for number, line in enumerate(stream, start=1):
+                row = _journal_row(line)
+                if row is None:
+                    skipped.append(number)
+                else:
                     rows[row["key"]] = row
+        if skipped:
+            LOG.warning("%s: %d damaged or incomplete line(s) ignored (first: line %d); those runs are redone",
+                        journal, len(skipped), skipped[0])
     elif (out_dir / PARQUET_FILE).exists():
         import pandas as pd
 
@@ -42,6 +45,27 @@ def read_journal(out_dir: Path) -> dict[str, dict]:
             if "key" in row:
                 rows[str(row["key"])] = {k: _plain(v) for k, v in row.items()}
     return rows
+
+
+def _journal_row(line: bytes) -> dict | None:
+    """A journal line as a row, or None for anything that is not one of ours: a torn
+    last line, bad UTF-8, JSON that is not an object, a key that is not a string, a
+    metric that is not a number."""
+    from .spec import numeric_columns
+
+    if not line.endswith(b"\n"):
+        return None
+    try:
+        row = json.loads(line.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    if not isinstance(row, dict) or not isinstance(row.get("key"), str) or not isinstance(row.get("status", ""), str):
+        return None
+    for name in numeric_columns():
+        value = row.get(name)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            return None
+    return row
 
 
 def _plain(value):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import math
 import tempfile
 import time as clock
 import uuid
@@ -10,14 +11,26 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
+from ...csvfile import LockedFile
 from ..system import default_system
 from .cluster import Cluster
 from .heatmap import write_heatmap
 from .journal import Journal, compact_journal, read_journal, table, write_tables
 from .plan import Plan, Run, SystemInfo, plan_runs
 from .progress import SweepProgress
-from .spec import CSV_FILE, DEFAULT_METRIC, DEFAULT_OUT, JOURNAL, PARQUET_FILE, SweepError, SweepSpec, numeric_columns
-from .worker import one_line, run_point, system_file_name
+from .spec import (
+    CSV_FILE,
+    DEFAULT_METRIC,
+    DEFAULT_OUT,
+    DEFAULT_RUN_TIMEOUT,
+    JOURNAL,
+    LOCK_FILE,
+    PARQUET_FILE,
+    SweepError,
+    SweepSpec,
+    numeric_columns,
+)
+from .worker import executing_seconds, one_line, run_point, system_file_name
 
 __all__ = ["SweepResult", "sweep"]
 
@@ -52,21 +65,35 @@ def sweep(
     workers: int | None = None,
     progress: bool = False,
     connect_timeout: float = 30.0,
+    timeout: float = DEFAULT_RUN_TIMEOUT,
     **options,
 ) -> SweepResult:
     """Plan, run (resuming from ``out``) and write a sweep; see :mod:`orchestrator.tora.sweep`.
 
     The runs are a :class:`SweepSpec` or its fields as keyword options.  Give a Dask ``client`` to reuse a cluster, else ``scheduler`` (an
     address) or ``workers`` (a LocalCluster of that many single-threaded processes,
-    default: one per core) is used and closed again.
+    default: one per core) is used and closed again.  A run that executes longer
+    than ``timeout`` seconds becomes a ``failed: timeout`` row and its worker is
+    restarted.  The output folder is locked while the sweep writes it.
     """
+    if not (math.isfinite(timeout) and timeout > 0):
+        raise SweepError(f"--timeout {timeout!r}: expected a positive number of seconds")
     if metric not in numeric_columns():
         raise SweepError(f"--metric {metric!r}: choose one of {', '.join(numeric_columns())}")
     path = Path(system) if system is not None else default_system()
     info = SystemInfo.read(path)
     plan = plan_runs(info, SweepSpec.of(spec, **options))
     out_dir = Path(out)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    lock = LockedFile(out_dir / LOCK_FILE, truncate=False, what="sweep folder")
+    try:
+        return _locked_sweep(path, plan, out_dir, metric, client, scheduler, workers, progress, connect_timeout,
+                             timeout)
+    finally:
+        lock.close()
+
+
+def _locked_sweep(path, plan, out_dir, metric, client, scheduler, workers, progress, connect_timeout,
+                  timeout) -> SweepResult:
     known = read_journal(out_dir)
     rows: dict[str, dict] = {}
     for run in plan.runs:
@@ -84,7 +111,7 @@ def sweep(
         journal = Journal(out_dir)
         try:
             executed, worker_count = _execute(cluster.client, path, plan, pending, rows, journal, bar, reused,
-                                              connect_timeout)
+                                              connect_timeout, timeout)
         finally:
             journal.close()
             bar.close()
@@ -104,14 +131,12 @@ def sweep(
 
 
 def _execute(client, path: Path, plan: Plan, pending: list[Run], rows: dict, journal: Journal,
-             bar: SweepProgress, reused: int, timeout: float) -> tuple[int, int]:
+             bar: SweepProgress, reused: int, connect_timeout: float, run_timeout: float) -> tuple[int, int]:
     """Submit the pending runs, journal each row as it arrives; (runs done, workers)."""
-    from dask.distributed import as_completed
-
     try:
-        client.wait_for_workers(1, timeout=timeout)
+        client.wait_for_workers(1, timeout=connect_timeout)
     except Exception as error:
-        raise SweepError(f"no Dask worker joined within {timeout:g} s ({one_line(error)})") from None
+        raise SweepError(f"no Dask worker joined within {connect_timeout:g} s ({one_line(error)})") from None
     worker_count = len(client.nthreads())
     plugin_name, file_name = _upload_system(client, path)
     futures = {}
@@ -124,13 +149,8 @@ def _execute(client, path: Path, plan: Plan, pending: list[Run], rows: dict, jou
     executed = failed = 0
     bar.start(reused)
     try:
-        for future in as_completed(futures):
+        for future, result in _results(client, futures, run_timeout):
             run = futures.pop(future)
-            try:
-                result = future.result()
-            except Exception as error:  # the worker died, the task could not be unpickled, ...
-                result = {"status": f"failed: {one_line(error)}", "wall_time": float("nan"),
-                          "sim_wall_time": float("nan"), "worker": ""}
             row = {**run.head, **result}
             rows[run.key] = row
             journal.append(row)
@@ -146,6 +166,50 @@ def _execute(client, path: Path, plan: Plan, pending: list[Run], rows: dict, jou
         except Exception:  # the cluster is going away anyway
             pass
     return executed, worker_count
+
+
+def _failed_row(status: str) -> dict:
+    return {"status": f"failed: {status}", "wall_time": float("nan"), "sim_wall_time": float("nan"), "worker": ""}
+
+
+def _results(client, futures: dict, timeout: float):
+    """(future, result columns) as the runs finish; a run that has executed longer
+    than ``timeout`` s on its worker (the workers' own task start times) is given up:
+    a ``failed: timeout`` row, its worker restarted (a hung FMU cannot be stopped
+    otherwise)."""
+    from dask.distributed import wait
+
+    waiting = dict(futures)
+    by_key = {future.key: future for future in waiting}
+    poll = min(1.0, timeout / 4)
+    while waiting:
+        try:
+            done, _ = wait(list(waiting), timeout=poll, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            done = set()
+        for future in done:
+            waiting.pop(future)
+            try:
+                yield future, future.result()
+            except Exception as error:  # the worker died, the task could not be unpickled, ...
+                yield future, _failed_row(one_line(error))
+        if done:
+            continue
+        try:
+            executing = client.run(executing_seconds)
+        except Exception:  # a worker going away: look again at the next poll
+            continue
+        for worker, seconds in executing.items():
+            for key, elapsed in seconds.items():
+                future = by_key.get(key)
+                if future in waiting and elapsed > timeout:
+                    waiting.pop(future)
+                    future.cancel()
+                    yield future, {**_failed_row(f"timeout (still running after {timeout:g} s)"), "worker": worker}
+                    try:
+                        client.restart_workers([worker], raise_for_error=False)
+                    except Exception:  # a worker without a nanny stays as it is
+                        pass
 
 
 def _upload_system(client, path: Path) -> tuple[str, str]:

@@ -15,6 +15,8 @@ from ..constants import AXES, MODES
 
 __all__ = [
     "AXIS_METRICS",
+    "DEFAULT_RUN_TIMEOUT",
+    "LOCK_FILE",
     "DEFAULT_METRIC",
     "DEFAULT_MODE",
     "SweepError",
@@ -44,6 +46,10 @@ DEFAULT_OUT = Path("results/sweep")
 JOURNAL = "runs.jsonl"
 CSV_FILE = "sweep.csv"
 PARQUET_FILE = "sweep.parquet"
+#: Held (flock) while a sweep writes its output folder: a second sweep there is refused.
+LOCK_FILE = ".sweep.lock"
+#: Seconds a single run may execute on its worker before it counts as hung.
+DEFAULT_RUN_TIMEOUT = 600.0
 #: Columns a worker fills in (everything else in a row comes from the plan).
 TIMING_COLUMNS = ("wall_time", "sim_wall_time", "worker", "status")
 

@@ -15,7 +15,7 @@ from ..constants import AXES
 from ..metrics import axis_metrics, cycle_table
 from .spec import MEAN_METRICS
 
-__all__ = ["one_line", "run_metrics", "run_point", "system_file_name"]
+__all__ = ["executing_seconds", "one_line", "run_metrics", "run_point", "system_file_name"]
 
 
 def run_metrics(frame) -> dict[str, float]:
@@ -51,6 +51,20 @@ def one_line(error: BaseException) -> str:
     if not isinstance(error, (MasterError, StepFailed)) or not text:
         text = f"{type(error).__name__}: {text}" if text else type(error).__name__
     return text if len(text) <= 400 else text[:397] + "..."
+
+
+def executing_seconds(dask_worker) -> dict[str, float]:
+    """On a worker (``client.run``): how long each task it executes has been running,
+    from the worker's own start times (a task queued behind another is not running)."""
+    from distributed.metrics import time
+
+    now = time()
+    seconds = {}
+    for key in list(dask_worker.active_keys):
+        task = dask_worker.state.tasks.get(key)
+        if task is not None and task.start_time:
+            seconds[key] = now - task.start_time
+    return seconds
 
 
 def _worker_name() -> str:
