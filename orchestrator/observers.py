@@ -166,7 +166,7 @@ class MultiProgress:
 
 
 class StopOnSignal:
-    """Turns Ctrl-C (SIGINT) and SIGTERM into a clean stop between two steps.
+    """Turns Ctrl-C (SIGINT), SIGTERM and SIGHUP into a clean stop between two steps.
 
     The default KeyboardInterrupt would mostly land inside an FMU's own Python code,
     which pythonfmu reports as fmi2Fatal.  While this guard is active (``with``), the
@@ -177,7 +177,7 @@ class StopOnSignal:
 
     wants_values = False  # the master may skip outputs nobody reads
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()))
 
     def __init__(self) -> None:
         self.received: int | None = None

@@ -278,6 +278,20 @@ def _interrupt(number, frame) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command; SIGTERM and SIGHUP stop it like Ctrl-C from the first moment on."""
+    previous = {number: signal.signal(number, _interrupt) for number in STOP_SIGNALS}
+    try:
+        return _main(argv)
+    except KeyboardInterrupt as interruption:  # before the arguments were understood
+        reason = f" ({interruption})" if str(interruption) else ""
+        print(f"tora-cosim: interrupted{reason}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = _parse(parser, argv)
     # The CLI shows the FMUs' messages through the FMI log itself (see fmus/support.py).
@@ -287,7 +301,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(message)s",
         stream=sys.stderr,
     )
-    previous = {number: signal.signal(number, _interrupt) for number in STOP_SIGNALS}
     try:
         return args.handler(args)
     except (MasterError, FmuBuildError) as error:
@@ -304,9 +317,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _report(args, EXIT_USAGE, f"error: {where}{error.strerror or error}")
     except Exception as error:  # a defect: still one line, the traceback with --debug
         return _report(args, EXIT_FAILED, f"internal error: {type(error).__name__}: {error} (--debug shows where)")
-    finally:
-        for number, handler in previous.items():
-            signal.signal(number, handler)
 
 
 def _report(args, code: int, message: str) -> int:

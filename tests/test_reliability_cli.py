@@ -1,0 +1,240 @@
+"""The command line keeps its promises: exit codes, one line without --debug, usage and
+"did you mean" for typos, nothing left in the temporary folder; check refuses damaged
+results; the default system lives in the user cache."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from orchestrator.master import Execution
+from orchestrator.observers import CsvWriter
+from orchestrator.protocol import MasterError
+from orchestrator.tora.cli import main
+from orchestrator.tora.references import refuse_installed_package
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
+
+
+def _cli(arguments, capsys) -> tuple[int, str, str]:
+    try:
+        code = main(arguments)
+    except SystemExit as exit_:  # argparse's own errors
+        code = exit_.code
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err.strip()
+
+
+# -- 6. exit codes, --debug, typos, help ------------------------------------------------------------
+
+def test_debug_after_the_subcommand_keeps_exit_2_and_shows_the_traceback(system_file, tmp_path, capsys):
+    code, _, err = _cli(["run", "--debug", "--system", str(system_file), "--set", "plant.nope=1",
+                         "--output", str(tmp_path / "r.csv")], capsys)
+    assert code == 2 and "Traceback" in err and err.splitlines()[-1].startswith("tora-cosim: error: plant.nope")
+
+
+def test_without_debug_no_traceback_even_for_an_unexpected_error(tmp_path, capsys, monkeypatch):
+    import orchestrator.tora.run as run_module
+
+    def defect(*args, **kwargs):
+        raise ZeroDivisionError("a defect")
+
+    monkeypatch.setattr(run_module, "run_and_summarize", defect)
+    code, _, err = _cli(["run", "--output", str(tmp_path / "r.csv")], capsys)
+    assert code == 1 and err == "tora-cosim: internal error: ZeroDivisionError: a defect (--debug shows where)"
+
+
+def test_an_option_typo_gets_the_subcommands_usage_and_a_suggestion(capsys):
+    code, _, err = _cli(["run", "--stop-tme", "3"], capsys)
+    assert code == 2 and err.startswith("usage: tora-cosim run ")
+    assert "unrecognized arguments: --stop-tme (did you mean --stop-time?)" in err
+
+
+def test_a_variable_typo_gets_a_suggestion(system_file, tmp_path, capsys):
+    code, _, err = _cli(["run", "--system", str(system_file), "--set", "controller.lambda=3", "--stop-time", "0.01",
+                         "--output", str(tmp_path / "r.csv")], capsys)
+    assert code == 2 and "(did you mean 'Lambda'?)" in err and len(err.splitlines()) == 1
+    code, _, err = _cli(["run", "--system", str(system_file), "--set", "plnat.m=3", "--stop-time", "0.01",
+                         "--output", str(tmp_path / "r.csv")], capsys)
+    assert code == 2 and "(did you mean 'plant'?)" in err
+
+
+def test_run_help_has_examples(capsys):
+    code, out, _ = _cli(["run", "--help"], capsys)
+    assert code == 0 and "examples:" in out and "tora-cosim run --stop-time 5" in out and "--debug" in out
+
+
+@pytest.mark.parametrize("signal_number", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+@pytest.mark.parametrize("phase", ["loading", "stepping"])
+def test_a_stop_signal_while_loading_or_stepping_exits_130_and_cleans_up(system_file, tmp_path, signal_number,
+                                                                        phase):
+    scratch, out = tmp_path / "scratch", tmp_path / "r.csv"
+    scratch.mkdir()
+    process = subprocess.Popen([*CLI, "run", "--system", str(system_file), "--stop-time", "30", "--output", str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=os.environ | {"TMPDIR": str(scratch)})
+    reached = {"loading": lambda: any(scratch.iterdir()),  # the SSP or an FMU is being unpacked
+               "stepping": lambda: out.exists() and out.stat().st_size > 10_000}[phase]
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not reached():
+        time.sleep(0.005)
+    process.send_signal(signal_number)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert list(scratch.iterdir()) == []
+
+
+def test_reproduce_and_its_worker_processes_leave_nothing_in_the_temporary_folder(system_file, tmp_path):
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    completed = subprocess.run([*CLI, "reproduce", "--system", str(system_file), "--stop-time", "4.5", "--out",
+                                str(tmp_path / "out"), "--no-progress"],
+                               capture_output=True, text=True, timeout=300, env=os.environ | {"TMPDIR": str(scratch)})
+    assert completed.returncode == 0, completed.stderr
+    assert (tmp_path / "out" / "metrics.json").exists()
+    assert [p.name for p in scratch.iterdir()] == []
+
+
+def test_an_unwritable_out_folder_is_one_line(system_file, tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    code, _, err = _cli(["build", "--out", str(tmp_path / "file" / "sub")], capsys)
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err and str(tmp_path / "file") in err
+
+
+# -- 7. check ------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def short_run(system_file, tmp_path_factory) -> Path:
+    """A 2 s run of the default scenario."""
+    out = tmp_path_factory.mktemp("short") / "short.csv"
+    assert main(["run", "--system", str(system_file), "--stop-time", "2", "--output", str(out), "--no-progress"]) == 0
+    return out
+
+
+def _damaged(short_run: Path, tmp_path: Path, case: str) -> Path:
+    lines = short_run.read_bytes().split(b"\n")[:-1]
+    target = tmp_path / f"{case.replace(' ', '_')}.csv"
+    if case == "torn last line":
+        data = b"\n".join(lines) + b"\n" + lines[-1][: len(lines[-1]) // 2]
+    elif case == "missing field":
+        lines[10] = lines[10].rsplit(b",", 1)[0]
+        data = b"\n".join(lines) + b"\n"
+    elif case == "duplicated row":
+        data = b"\n".join(lines[:10] + [lines[9]] + lines[10:]) + b"\n"
+    else:  # time going back
+        lines[5], lines[6] = lines[6], lines[5]
+        data = b"\n".join(lines) + b"\n"
+    target.write_bytes(data)
+    return target
+
+
+@pytest.mark.parametrize("case, reason", [
+    ("torn last line", "is incomplete"),
+    ("missing field", "line 11 has"),
+    ("duplicated row", "the time does not increase from line 10 to line 11"),
+    ("time going back", "the time does not increase from line 6 to line 7"),
+])
+def test_check_refuses_a_malformed_result_with_exit_2(short_run, tmp_path, capsys, case, reason):
+    bad = _damaged(short_run, tmp_path, case)
+    code, _, err = _cli(["check", str(bad), "--overlap"], capsys)
+    assert code == 2 and reason in err and str(bad) in err and len(err.splitlines()) == 1, err
+
+
+def test_check_of_a_fifo_is_refused_at_once(tmp_path, capsys):
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)
+    code, _, err = _cli(["check", str(fifo)], capsys)
+    assert code == 2 and "not a regular file" in err
+
+
+@pytest.mark.parametrize("option, value", [("--atol", "nan"), ("--atol", "-1"), ("--rtol", "inf"), ("--rtol", "-0.1")])
+def test_invalid_tolerances_are_bad_input(short_run, capsys, option, value):
+    code, _, err = _cli(["check", str(short_run), "--overlap", option, value], capsys)
+    assert code == 2 and f"{option} " in err and "a tolerance must be a finite number >= 0" in err
+
+
+def test_a_short_run_checks_against_the_overlap_of_the_references(short_run, capsys):
+    code, _, err = _cli(["check", str(short_run)], capsys)
+    assert code == 2 and "covers 0..2 s, the reference 0..30 s; check the overlapping part with --overlap" in err
+    code, out, _ = _cli(["check", str(short_run), "--overlap"], capsys)
+    assert code == 0, out
+    assert "note: compared on the overlap 0..2 s only" in out and out.strip().endswith("check passed")
+
+
+def test_a_changed_short_run_still_fails_on_the_overlap(system_file, tmp_path, capsys):
+    out = tmp_path / "changed.csv"
+    assert main(["run", "--system", str(system_file), "--stop-time", "2", "--set", "plant.m=2.5", "--output", str(out),
+                 "--no-progress"]) == 0
+    code, text, _ = _cli(["check", str(out), "--overlap"], capsys)
+    assert code == 1 and "check FAILED" in text
+
+
+def test_references_refuse_to_write_into_an_installed_package(tmp_path):
+    installed = tmp_path / "lib" / "python3.11" / "site-packages" / "fmus"
+    installed.mkdir(parents=True)
+    with pytest.raises(MasterError, match="is installed, not a source checkout.*--fmus-dir"):
+        refuse_installed_package(installed)
+    refuse_installed_package(ROOT / "fmus")  # this source checkout is fine
+
+
+def test_the_references_command_is_refused_before_anything_runs(tmp_path, capsys, monkeypatch):
+    import orchestrator.tora.references as references
+
+    installed = tmp_path / "site-packages" / "fmus"
+    installed.mkdir(parents=True)
+    monkeypatch.setattr(references, "FMU_FOLDER", installed)
+    code, _, err = _cli(["references"], capsys)
+    assert code == 2 and "is installed, not a source checkout" in err
+    assert list(installed.iterdir()) == []
+
+
+# -- 8. where things are built; the CSV header ----------------------------------------------------------
+
+def test_the_api_builds_its_default_system_in_the_user_cache_not_the_working_folder(tmp_path):
+    from orchestrator import __version__
+
+    work, cache = tmp_path / "work", tmp_path / "cache"
+    work.mkdir()
+    script = ("from orchestrator.api import simulate\n"
+              "frame = simulate(stop_time=0.01)\nprint(len(frame))")
+    completed = subprocess.run([sys.executable, "-c", script], cwd=work, capture_output=True, text=True, timeout=600,
+                               env=os.environ | {"XDG_CACHE_HOME": str(cache), "PYTHONPATH": str(ROOT)})
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stdout.strip() == "11"
+    assert list(work.iterdir()) == []  # no build/ (nor anything else) in the caller's folder
+    folder = cache / "tora-cosim" / __version__ / "build"
+    assert (folder / "ToraClosedLoop.ssp").exists() and (folder / "sources.sha256").exists()
+
+
+def test_ci_uses_a_virtual_environment_of_its_own():
+    script = (ROOT / ".ci" / "run").read_text()
+    assert "rm -rf .venv" not in script and 'venv="$(mktemp -d' in script and "trap 'rm -rf \"$venv\"' EXIT" in script
+    assert "pip install '.[test]'" in script and "python -m pytest" in script
+
+
+def test_a_quote_in_an_instance_name_keeps_the_header_readable(built, tmp_path):
+    from orchestrator.fmu_slave import FmuSlave
+
+    name = 'my "plant", a copy'
+    slave = FmuSlave(built / "ToraPlant.fmu", name)
+    try:
+        out = tmp_path / "quoted.csv"
+        execution = Execution([slave], [], 0.001, observers=[CsvWriter(out)])
+        execution.setup(0.01)
+        execution.initialize()
+        execution.run()
+    finally:
+        slave.free()
+    frame = pd.read_csv(out)
+    assert f"{name}.q1" in frame.columns and len(frame) == 11
+    assert np.isfinite(frame[f"{name}.q1"]).all()
