@@ -22,18 +22,20 @@ from orchestrator.protocol import MasterError, OutputFailed
 KILLER = r"""
 import os, random, signal, sys, time, numpy as np
 from orchestrator.csvfile import CsvWriter
-folder, batch, count = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+folder, batch, count, wanted = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[5])
 random.seed(int(sys.argv[4]))
 rng = np.random.default_rng(int(sys.argv[4]))
 columns = [f"x.v{i}" for i in range(12)] + ["x.k"]
 format_ = ",".join(["%r"] * 13 + ["%d"]) + "\n"
 rows = [format_ % (step * 1e-3, *(rng.standard_normal(12) * 10.0 ** rng.integers(-300, 300, 12)).tolist(), step)
         for step in range(batch)]
-for attempt in range(count):
+inside = attempt = 0
+while inside < wanted and attempt < count:  # until enough kills landed inside a write
+    path = f"{folder}/killed_{attempt}.csv"
     ready, go = os.pipe()
     pid = os.fork()
     if pid == 0:
-        writer = CsvWriter(f"{folder}/killed_{attempt}.csv", batch_rows=10**9, flush_seconds=1e9)
+        writer = CsvWriter(path, batch_rows=10**9, flush_seconds=1e9)
         writer.started(columns, ["Real"] * 12 + ["Integer"], 0.0, np.zeros(13), 10**9)
         writer.flush()
         os.write(go, b"x")
@@ -46,7 +48,10 @@ for attempt in range(count):
     os.waitpid(pid, 0)
     os.close(ready)
     os.close(go)
-print("done")
+    with open(path, "rb") as stream:
+        inside += (stream.read().count(b"\n") - 1) % batch != 0  # a kill between writes leaves whole batches
+    attempt += 1
+print("done", attempt, inside)
 """
 
 
@@ -62,34 +67,32 @@ def _assert_whole_rows(data: bytes, columns: int, parse: bool = True) -> int:
     return len(lines) - 1
 
 
-def _kill_writers(folder: Path, count: int, batch: int, script: str = KILLER) -> tuple[int, int]:
-    """(kills inside a write, files that end inside a row)."""
-    completed = subprocess.run([sys.executable, "-c", script, str(folder), str(batch), str(count), "12"],
+def _kill_writers(folder: Path, count: int, batch: int, wanted: int, script: str = KILLER) -> tuple[int, int, int]:
+    """Kill writers until ``wanted`` kills landed inside a write (at most ``count``):
+    (writers killed, kills inside a write, files that end inside a row)."""
+    completed = subprocess.run([sys.executable, "-c", script, str(folder), str(batch), str(count), "12", str(wanted)],
                                capture_output=True, text=True, timeout=120)
-    assert completed.stdout.strip() == "done", completed.stderr
-    inside = torn = 0
-    for attempt in range(count):
-        data = (folder / f"killed_{attempt}.csv").read_bytes()
-        inside += (data.count(b"\n") - 1) % batch != 0  # a kill between two writes leaves whole batches
-        torn += not data.endswith(b"\n")
-    return inside, torn
+    word, attempts, inside = completed.stdout.split()
+    assert word == "done", completed.stderr
+    torn = sum(not path.read_bytes().endswith(b"\n") for path in folder.glob("killed_*.csv"))
+    return int(attempts), int(inside), torn
 
 
 def test_sigkill_at_random_moments_never_leaves_a_torn_line(tmp_path):
-    """50 writers killed at random moments, many inside a multi-megabyte write: no
-    torn line.  The control, the same kills without the page placement (one page as
-    large as the file), tears lines: the kernel really stops a write at a page."""
+    """Writers killed at random moments until 15 kills landed inside a multi-megabyte
+    write: no torn line.  The control, the same kills without the page placement (one
+    page as large as the file), tears lines: the kernel really stops a write at a page."""
     (tmp_path / "placed").mkdir()
-    inside, torn = _kill_writers(tmp_path / "placed", 50, 5_000)
+    attempts, inside, torn = _kill_writers(tmp_path / "placed", 300, 5_000, 15)
     assert torn == 0
-    assert inside >= 5, inside  # the test really exercised kills inside a write
-    for attempt in range(50):
-        _assert_whole_rows((tmp_path / "placed" / f"killed_{attempt}.csv").read_bytes(), 14, parse=False)
+    assert inside == 15, (attempts, inside)  # the test really exercised kills inside a write
+    for path in (tmp_path / "placed").glob("killed_*.csv"):
+        _assert_whole_rows(path.read_bytes(), 14, parse=False)
     (tmp_path / "control").mkdir()
     unplaced = KILLER.replace("flush_seconds=1e9)", "flush_seconds=1e9, page_size=1 << 62)")
     assert unplaced != KILLER
-    _, torn = _kill_writers(tmp_path / "control", 30, 5_000, unplaced)
-    assert torn > 0
+    _, inside, torn = _kill_writers(tmp_path / "control", 300, 5_000, 5, unplaced)
+    assert inside == 5 and torn > 0
 
 
 def test_no_line_crosses_a_page_boundary(tmp_path):
