@@ -93,7 +93,9 @@ class Cluster:
                     processes=True,
                     host="127.0.0.1",
                     dashboard_address="127.0.0.1:0",  # no fixed port (without bokeh only /health etc.)
-                    silence_logs=logging.ERROR,
+                    # Worker failures become rows; their logs (tracebacks of a worker losing its
+                    # scheduler while an interrupted sweep shuts down) only with --debug.
+                    silence_logs=logging.ERROR if logging.getLogger().isEnabledFor(logging.DEBUG) else logging.CRITICAL,
                 )
             self.client = Client(self.cluster, timeout=f"{timeout}s")
 
