@@ -88,6 +88,14 @@ def test_a_damaged_journal_is_read_line_by_line(tmp_path, caplog):
     assert "5 damaged or incomplete line(s) ignored (first: line 2)" in caplog.text
 
 
+def _files(folder: Path, pattern: str) -> list[Path]:
+    """What matches under ``folder`` now (folders may vanish while it looks)."""
+    found = []
+    for root, names, files in os.walk(folder):
+        found += [Path(root) / name for name in names + files if Path(name).match(pattern)]
+    return found
+
+
 def test_sigterm_stops_a_cli_sweep_with_130_and_leaves_no_temporary_files(system_file, tmp_path):
     scratch = tmp_path / "scratch"
     scratch.mkdir()
@@ -98,12 +106,11 @@ def test_sigterm_stops_a_cli_sweep_with_130_and_leaves_no_temporary_files(system
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ | {"TMPDIR": str(scratch)},
     )
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not any(scratch.rglob("tora-fmu-*")):
+    while time.monotonic() < deadline and not _files(scratch, "tora-fmu-*"):
         time.sleep(0.1)  # the workers have extracted the FMUs: runs are going
-    assert any(scratch.rglob("tora-fmu-*")), "the sweep never started its runs"
+    assert _files(scratch, "tora-fmu-*"), "the sweep never started its runs"
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=90)
     assert process.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
-    leftovers = [p for p in scratch.rglob("*")]
-    assert leftovers == [], leftovers
+    assert _files(scratch, "*") == []

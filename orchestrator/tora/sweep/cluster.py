@@ -24,7 +24,7 @@ import shutil
 import tempfile
 
 from .spec import SweepError
-from .worker import one_line
+from .worker import SCRATCH_VARIABLE, one_line
 
 __all__ = ["Cluster", "START_METHOD"]
 
@@ -86,7 +86,7 @@ class Cluster:
                 _import_what_runs_need()
             with dask.config.set({"distributed.worker.multiprocessing-method": method}):
                 self.cluster = LocalCluster(
-                    env={"TMPDIR": self._scratch},
+                    env={"TMPDIR": self._scratch, SCRATCH_VARIABLE: self._scratch},
                     local_directory=self._scratch,
                     n_workers=count,
                     threads_per_worker=1,

@@ -30,7 +30,7 @@ from .spec import (
     SweepSpec,
     numeric_columns,
 )
-from .worker import executing_seconds, one_line, run_point, system_file_name
+from .worker import executing_seconds, exit_at_once, one_line, run_point, system_file_name
 
 __all__ = ["SweepResult", "sweep"]
 
@@ -149,7 +149,7 @@ def _execute(client, path: Path, plan: Plan, pending: list[Run], rows: dict, jou
     executed = failed = 0
     bar.start(reused)
     try:
-        for future, result in _results(client, futures, run_timeout):
+        for future, result in _results(client, futures, run_timeout, connect_timeout):
             run = futures.pop(future)
             row = {**run.head, **result}
             rows[run.key] = row
@@ -172,15 +172,17 @@ def _failed_row(status: str) -> dict:
     return {"status": f"failed: {status}", "wall_time": float("nan"), "sim_wall_time": float("nan"), "worker": ""}
 
 
-def _results(client, futures: dict, timeout: float):
+def _results(client, futures: dict, timeout: float, connect_timeout: float):
     """(future, result columns) as the runs finish; a run that has executed longer
     than ``timeout`` s on its worker (the workers' own task start times) is given up:
-    a ``failed: timeout`` row, its worker restarted (a hung FMU cannot be stopped
-    otherwise)."""
+    a ``failed: timeout`` row, its worker process ended (a hung FMU cannot be stopped
+    otherwise; a nanny starts a new one).  Runs still waiting when no worker has been
+    connected for ``connect_timeout`` s fail too."""
     from dask.distributed import wait
 
     waiting = dict(futures)
     by_key = {future.key: future for future in waiting}
+    lonely = None  # since when no worker is connected
     poll = min(1.0, timeout / 4)
     while waiting:
         try:
@@ -206,10 +208,19 @@ def _results(client, futures: dict, timeout: float):
                     waiting.pop(future)
                     future.cancel()
                     yield future, {**_failed_row(f"timeout (still running after {timeout:g} s)"), "worker": worker}
-                    try:
-                        client.restart_workers([worker], raise_for_error=False)
-                    except Exception:  # a worker without a nanny stays as it is
+                    try:  # its nanny starts a fresh one (a graceful restart would wait for the hung task)
+                        client.run(exit_at_once, workers=[worker], wait=False)
+                    except Exception:  # already gone
                         pass
+        if not client.nthreads():
+            lonely = lonely if lonely is not None else clock.monotonic()
+            if clock.monotonic() - lonely > connect_timeout:
+                for future in list(waiting):
+                    waiting.pop(future)
+                    future.cancel()
+                    yield future, _failed_row(f"no worker left for {connect_timeout:g} s")
+        else:
+            lonely = None
 
 
 def _upload_system(client, path: Path) -> tuple[str, str]:

@@ -15,7 +15,7 @@ from ..constants import AXES
 from ..metrics import axis_metrics, cycle_table
 from .spec import MEAN_METRICS
 
-__all__ = ["executing_seconds", "one_line", "run_metrics", "run_point", "system_file_name"]
+__all__ = ["executing_seconds", "exit_at_once", "one_line", "run_metrics", "run_point", "system_file_name"]
 
 
 def run_metrics(frame) -> dict[str, float]:
@@ -67,6 +67,27 @@ def executing_seconds(dask_worker) -> dict[str, float]:
     return seconds
 
 
+def exit_at_once(dask_worker) -> None:
+    """On a worker (``client.run``): end the process now; the way to stop a run that
+    hangs inside an FMU (its nanny, if any, starts a fresh worker)."""
+    os._exit(70)
+
+
+#: Set for the workers of a local cluster: the folder their temporary files go to.
+SCRATCH_VARIABLE = "TORA_COSIM_SWEEP_SCRATCH"
+
+
+def _use_sweep_scratch() -> None:
+    """Temporary files (extracted FMUs) into the sweep's scratch folder, which the
+    sweep removes even if this worker is killed.  A forked worker inherits its
+    parent's cached ``tempfile.tempdir``, so TMPDIR alone would not do."""
+    import tempfile
+
+    scratch = os.environ.get(SCRATCH_VARIABLE)
+    if scratch and tempfile.tempdir != scratch and os.path.isdir(scratch):
+        tempfile.tempdir = scratch
+
+
 def _worker_name() -> str:
     try:
         from distributed import get_worker
@@ -82,6 +103,7 @@ def run_point(task: Mapping[str, object], system: str | os.PathLike | None = Non
     one the sweep uploaded (``task["system_file"]`` in the worker's local directory);
     ``system`` names a file directly instead."""
     began = clock.perf_counter()
+    _use_sweep_scratch()
     result: dict[str, object] = {"worker": _worker_name()}
     try:
         path = Path(system) if system is not None else _on_worker(str(task["system_file"]))
