@@ -38,6 +38,7 @@ from ..fmu_slave import parse_value, read_fmu_description
 from ..protocol import MasterError
 from .api import simulate
 from .constants import (
+    DEFAULT_BUILD_DIR,
     DEFAULT_STEP_SIZE,
     INSTANCE_OF_MODEL,
     JACOBI_PARAMETER_SET,
