@@ -5,6 +5,7 @@ results; the default system lives in the user cache."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -101,7 +102,7 @@ def test_reproduce_and_its_worker_processes_leave_nothing_in_the_temporary_folde
                                 str(tmp_path / "out"), "--no-progress"],
                                capture_output=True, text=True, timeout=300, env=os.environ | {"TMPDIR": str(scratch)})
     assert completed.returncode == 0, completed.stderr
-    assert (tmp_path / "out" / "metrics.json").exists()
+    assert list((tmp_path / "out").rglob("metrics.json"))
     assert [p.name for p in scratch.iterdir()] == []
 
 
@@ -146,7 +147,7 @@ def _damaged(short_run: Path, tmp_path: Path, case: str) -> Path:
 ])
 def test_check_refuses_a_malformed_result_with_exit_2(short_run, tmp_path, capsys, case, reason):
     bad = _damaged(short_run, tmp_path, case)
-    code, _, err = _cli(["check", str(bad), "--overlap"], capsys)
+    code, _, err = _cli(["check", str(bad), "--scenario", "independent", "--overlap"], capsys)
     assert code == 2 and reason in err and str(bad) in err and len(err.splitlines()) == 1, err
 
 
@@ -159,14 +160,15 @@ def test_check_of_a_fifo_is_refused_at_once(tmp_path, capsys):
 
 @pytest.mark.parametrize("option, value", [("--atol", "nan"), ("--atol", "-1"), ("--rtol", "inf"), ("--rtol", "-0.1")])
 def test_invalid_tolerances_are_bad_input(short_run, capsys, option, value):
-    code, _, err = _cli(["check", str(short_run), "--overlap", option, value], capsys)
+    code, _, err = _cli(["check", str(short_run), "--scenario", "independent", "--overlap", option, value], capsys)
     assert code == 2 and f"{option} " in err and "a tolerance must be a finite number >= 0" in err
 
 
 def test_a_short_run_checks_against_the_overlap_of_the_references(short_run, capsys):
-    code, _, err = _cli(["check", str(short_run)], capsys)
-    assert code == 2 and "covers 0..2 s, the reference 0..30 s; check the overlapping part with --overlap" in err
-    code, out, _ = _cli(["check", str(short_run), "--overlap"], capsys)
+    code, _, err = _cli(["check", str(short_run), "--scenario", "independent"], capsys)
+    assert code == 2 and re.search(r"covers 0\.\.2 s, the reference 0\.\.[0-9.]+ s; check the overlapping part with"
+                                   r" --overlap", err), err
+    code, out, _ = _cli(["check", str(short_run), "--scenario", "independent", "--overlap"], capsys)
     assert code == 0, out
     assert "note: compared on the overlap 0..2 s only" in out and out.strip().endswith("check passed")
 
@@ -175,7 +177,7 @@ def test_a_changed_short_run_still_fails_on_the_overlap(system_file, tmp_path, c
     out = tmp_path / "changed.csv"
     assert main(["run", "--system", str(system_file), "--stop-time", "2", "--set", "plant.m=2.5", "--output", str(out),
                  "--no-progress"]) == 0
-    code, text, _ = _cli(["check", str(out), "--overlap"], capsys)
+    code, text, _ = _cli(["check", str(out), "--scenario", "independent", "--overlap"], capsys)
     assert code == 1 and "check FAILED" in text
 
 
