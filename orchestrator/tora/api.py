@@ -17,7 +17,7 @@ from ..session import (
     split_instance_variable,
 )
 from .constants import DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME
-from .system import default_system
+from .system import default_system, resolve_system
 
 __all__ = [
     "Prepared",
@@ -45,12 +45,12 @@ def simulate(system: str | Path | None = None, **options):
     ``progress``, ``observers``); stop time and step default to the SSP's, then to
     30 s and 1 ms.
     """
-    return session.simulate(system if system is not None else default_system(), **{**_DEFAULTS, **options})
+    return session.simulate(resolve_system(system), **{**_DEFAULTS, **options})
 
 
 @contextmanager
 def prepared_system(system: str | Path | None = None, *args, **options) -> Iterator[Prepared]:
     """:func:`orchestrator.session.prepared_system` with the project's defaults."""
-    path = system if system is not None else default_system()
+    path = resolve_system(system)
     with session.prepared_system(path, *args, **{**_DEFAULTS, **options}) as prepared:
         yield prepared

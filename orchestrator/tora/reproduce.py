@@ -23,7 +23,7 @@ import pandas as pd
 
 from ..observers import StopOnSignal
 from ..protocol import steps_between
-from .api import default_system, simulate
+from .api import simulate
 from .claims import claims
 from .comparison import compare, comparison_markdown
 from .constants import AXES, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODE_PARAMETER, MODES
@@ -31,6 +31,7 @@ from .metrics import CycleTable, axis_metrics, contraction_metrics, cycle_table,
 from .provenance import provenance, resolved_parameters
 from .report import summary_markdown
 from .scenarios import Scenario, selected_scenarios
+from .system import resolve_system
 
 __all__ = ["REPORT_PARTS", "ScenarioRun", "reproduce", "reproduce_and_report", "scenario_metrics"]
 
@@ -124,7 +125,7 @@ def reproduce(
     Returns scenario name -> its metrics.
     """
     out_dir = Path(out_dir)
-    system = Path(system) if system is not None else default_system()
+    system = resolve_system(system)
     chosen = selected_scenarios(scenario)
     runs, settings = {}, {}
     for case in chosen:

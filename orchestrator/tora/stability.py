@@ -22,11 +22,12 @@ from typing import Mapping
 import numpy as np
 
 from ..protocol import MasterError
-from .api import default_system, simulate
+from .api import simulate
 from .constants import AXES, DEFAULT_STEP_SIZE, MODE_PARAMETER, UNITS
 from .metrics import axis_metrics, contraction_metrics, cycle_table
 from .provenance import resolved_parameters
 from .scenarios import scenario_named
+from .system import resolve_system
 
 __all__ = ["DEFAULT_FACTORS", "DEFAULT_GAINS", "STABILITY_STOP_TIME", "stability_map", "stability_map_and_report"]
 
@@ -90,7 +91,7 @@ def stability_map(
 
     if axis not in AXES:
         raise MasterError(f"--map-axis {axis}: choose one of {', '.join(map(str, AXES))}")
-    system = Path(system) if system is not None else default_system()
+    system = resolve_system(system)
     gain_values = _grid(gains, DEFAULT_GAINS, "--map-gains")
     factor_values = _grid(factors, DEFAULT_FACTORS, "--map-factors")
     if any(f <= 0 for f in factor_values):

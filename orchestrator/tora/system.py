@@ -22,7 +22,13 @@ from .constants import (
 )
 
 __all__ = [
-    "build_default_system", "build_products", "closed_loop_connections", "default_cache", "default_system",
+    "NATIVE_SHORTHAND",
+    "build_default_system",
+    "build_products",
+    "closed_loop_connections",
+    "default_cache",
+    "default_system",
+    "resolve_system",
     "write_closed_loop",
 ]
 
@@ -88,19 +94,35 @@ def write_closed_loop(path: Path, name: str, fmus: dict[str, Path], instance_of_
     return ssp
 
 
-def default_system(build_dir: Path | None = None) -> Path:
-    """The default system file, built first if it is missing or stale.
+#: ``--system native``: the all-native system (both FMUs in C) of the user cache.
+NATIVE_SHORTHAND = "native"
+
+
+def resolve_system(system: str | Path | None) -> Path:
+    """The system file a user named: a path as given, None for the default system, or
+    the shorthand ``native`` (when no file of that name exists) for the all-native one."""
+    if system is None:
+        return default_system()
+    if str(system) == NATIVE_SHORTHAND and not Path(system).exists():
+        return default_system(native=True)
+    return Path(system)
+
+
+def default_system(build_dir: Path | None = None, native: bool = False) -> Path:
+    """The default system file (with ``native``: ToraClosedLoopNative.ssp), built first
+    if it is missing or stale.
 
     Without ``build_dir`` it lives in the per-user cache, never in the caller's
     working folder: ``$XDG_CACHE_HOME/tora-cosim/<version>/build/`` (default
     ``~/.cache/tora-cosim/<version>/build/``), rebuilt when the FMU sources change.
     ``tora-cosim build --out DIR`` puts the FMUs where a user wants them."""
+    name = NATIVE_SYSTEM_FILE if native else SYSTEM_FILE
     if build_dir is not None:
-        path = Path(build_dir) / SYSTEM_FILE
+        path = Path(build_dir) / name
         if not path.exists():
-            build_default_system(Path(build_dir), native=False)  # the C plant is not part of it
+            build_default_system(Path(build_dir), native=native)
         return path
-    return _cached_system()
+    return _cached_system().with_name(name)
 
 
 def default_cache() -> Path:
@@ -142,7 +164,7 @@ def _cached_system() -> Path:
     folder.parent.mkdir(parents=True, exist_ok=True)
     fresh = Path(tempfile.mkdtemp(prefix=".build-", dir=folder.parent))
     try:
-        build_default_system(fresh, native=False)  # the C plant is not part of it
+        build_default_system(fresh)
         (fresh / "sources.sha256").write_text(digest + "\n")
         stale = Path(tempfile.mkdtemp(prefix=".stale-", dir=folder.parent))
         if folder.exists():

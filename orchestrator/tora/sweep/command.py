@@ -53,7 +53,7 @@ def add_subcommand(sub) -> None:
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--system", type=Path, help="SSP file (default: ToraClosedLoop.ssp built on first use in the user cache)")
+    p.add_argument("--system", type=Path, help="SSP file, or 'native' for the all-native ToraClosedLoopNative.ssp (default: ToraClosedLoop.ssp; both built on first use in the user cache)")
     p.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:COUNT|NAME=V1,V2,...",
                    help="grid axis: COUNT evenly spaced values, ends included, or a comma list (repeat for a "
                         "full factorial)")

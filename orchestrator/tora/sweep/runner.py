@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Mapping
 
 from ...csvfile import LockedFile
-from ..system import default_system
+from ..system import resolve_system
 from .cluster import Cluster
 from .heatmap import write_heatmap
 from .journal import Journal, compact_journal, read_journal, table, write_tables
@@ -80,7 +80,7 @@ def sweep(
         raise SweepError(f"--timeout {timeout!r}: expected a positive number of seconds")
     if metric not in numeric_columns():
         raise SweepError(f"--metric {metric!r}: choose one of {', '.join(numeric_columns())}")
-    path = Path(system) if system is not None else default_system()
+    path = resolve_system(system)
     info = SystemInfo.read(path)
     plan = plan_runs(info, SweepSpec.of(spec, **options))
     out_dir = Path(out)
