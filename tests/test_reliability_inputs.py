@@ -122,8 +122,11 @@ def test_a_zip_bomb_ssd_is_refused_without_inflating_it(system_file, tmp_path):
             block = b" " * (1 << 20)
             for _ in range(512):
                 stream.write(block)
-    probe = ("import resource, sys\nfrom orchestrator.tora.cli import main\ncode = main(sys.argv[1:])\n"
-             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024, code)")
+    # VmHWM is the peak of this process's own memory map; getrusage's ru_maxrss would
+    # also count the parent's peak, which Linux carries over fork and exec.
+    probe = ("import sys\nfrom orchestrator.tora.cli import main\ncode = main(sys.argv[1:])\n"
+             "peak = next(int(line.split()[1]) for line in open('/proc/self/status') if line.startswith('VmHWM:'))\n"
+             "print(peak // 1024, code)")
     completed = subprocess.run([sys.executable, "-c", probe, "run", "--system", str(bomb), "--output",
                                 str(tmp_path / "r.csv")], capture_output=True, text=True, timeout=120)
     peak_mb, code = map(int, completed.stdout.split())
