@@ -25,10 +25,6 @@
 
 #include "fmi2_common.h"
 
-#ifndef MODEL_GUID
-#define MODEL_GUID "" /* no GUID check */
-#endif
-
 /* ---------------------------------------------------------------------------------
  * The variables, in value-reference order (python -m fmus.native_controller prints
  * this table from ControllerParameters and the slave's signals; the build checks it).
@@ -87,11 +83,7 @@
     X(ddq_deformed, 0.0, OUTPUT)           \
     X(contraction, 0.0, OUTPUT)
 
-enum { MODEL_VARIABLES(AS_ENUM) N_VARIABLES };
-static const char *const VARIABLE_NAMES[N_VARIABLES] = {MODEL_VARIABLES(AS_NAME)};
-static const double START_VALUES[N_VARIABLES] = {MODEL_VARIABLES(AS_START)};
-static const unsigned char KINDS[N_VARIABLES] = {MODEL_VARIABLES(AS_KIND)};
-static const unsigned char TYPES[N_VARIABLES] = {MODEL_VARIABLES(AS_TYPE)};
+MODEL_TABLES;
 
 #define N_PARAMETERS VR_x_star /* the fields of ControllerParameters come first */
 #define MAX_RESPONSE_DELAY 1000 /* ControllerParameters.problems: 0..1000 */

@@ -26,10 +26,6 @@
 
 #include "fmi2_common.h"
 
-#ifndef MODEL_GUID
-#define MODEL_GUID "" /* no GUID check */
-#endif
-
 /* ---------------------------------------------------------------------------------
  * The variables, in value-reference order, with their start values and kind.
  * native_build.py checks this table against toraplant_physics (PlantParameters,
@@ -62,11 +58,7 @@
     X(ddq2, 0.0, OUTPUT)      \
     X(ddq3, 0.0, OUTPUT)
 
-enum { MODEL_VARIABLES(AS_ENUM) N_VARIABLES };
-static const char *const VARIABLE_NAMES[N_VARIABLES] = {MODEL_VARIABLES(AS_NAME)};
-static const double START_VALUES[N_VARIABLES] = {MODEL_VARIABLES(AS_START)};
-static const unsigned char KINDS[N_VARIABLES] = {MODEL_VARIABLES(AS_KIND)};
-static const unsigned char TYPES[N_VARIABLES] = {MODEL_VARIABLES(AS_TYPE)};
+MODEL_TABLES;
 
 #define N_PARAMETERS VR_Q1 /* parameters come first, then the inputs, then the outputs */
 #define N_STATES 6

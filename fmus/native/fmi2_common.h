@@ -51,14 +51,26 @@ typedef enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN } VariableType;
 #define TYPE_OF_OUTPUT_INTEGER TYPE_INTEGER
 #define TYPE_OF_OUTPUT_BOOLEAN TYPE_BOOLEAN
 
-/* What a model's file derives from its table, X(name, start, kind):
- *     enum { MODEL_VARIABLES(AS_ENUM) N_VARIABLES };   VR_<name>
- *     static const char *const NAMES[] = {MODEL_VARIABLES(AS_NAME)};  etc. */
+/* What a model's file derives from its table, X(name, start, kind). */
 #define AS_ENUM(name, start, kind) VR_##name,
 #define AS_NAME(name, start, kind) #name,
 #define AS_START(name, start, kind) start,
 #define AS_KIND(name, start, kind) KIND_OF_##kind,
 #define AS_TYPE(name, start, kind) TYPE_OF_##kind,
+
+/* After its MODEL_VARIABLES(X) table, a model's file says MODEL_TABLES once: the value
+ * references VR_<name>, N_VARIABLES, and the tables its Model descriptor points to. */
+#define MODEL_TABLES                                                              \
+    enum { MODEL_VARIABLES(AS_ENUM) N_VARIABLES };                                \
+    static const char *const VARIABLE_NAMES[N_VARIABLES] = {MODEL_VARIABLES(AS_NAME)}; \
+    static const double START_VALUES[N_VARIABLES] = {MODEL_VARIABLES(AS_START)};   \
+    static const unsigned char KINDS[N_VARIABLES] = {MODEL_VARIABLES(AS_KIND)};    \
+    static const unsigned char TYPES[N_VARIABLES] = {MODEL_VARIABLES(AS_TYPE)}
+
+/* The build passes -DMODEL_GUID="..."; compiled without it, the GUID is not checked. */
+#ifndef MODEL_GUID
+#define MODEL_GUID ""
+#endif
 
 typedef enum {
     MODE_INSTANTIATED = 1,
