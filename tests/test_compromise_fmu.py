@@ -15,8 +15,9 @@ from orchestrator.api import open_execution, prepared_system, simulate
 from orchestrator.fmu_slave import FmuRefused, FmuSlave
 from orchestrator.protocol import MasterError, StepFailed
 from orchestrator.tora.cli import main
-from orchestrator.tora.comparison import SCENARIO_OVERRIDES, VARIANTS, compare, compromise_fmu
+from orchestrator.tora.comparison import VARIANTS, compare, compromise_fmu
 from orchestrator.tora.metrics import tracking_rms
+from orchestrator.tora.scenarios import OVERRIDES as SCENARIO_OVERRIDES
 from tests import oracle_compromise
 
 MODEL = "CompromiseController"

@@ -16,7 +16,8 @@ from fmus.build import FMU_FOLDER
 from fmus.reference_sets import REFERENCE_LAYER, reference_files
 from orchestrator.tora.cli import main
 from orchestrator.tora.constants import MODES
-from orchestrator.tora.references import REFERENCE_MODELS, SCENARIOS, reference_folder
+from orchestrator.tora.references import REFERENCE_MODELS, reference_folder
+from orchestrator.tora.scenarios import OVERRIDES as SCENARIOS
 from tests.fmpy_cli import column_differences, finish_program, read_result, run_program, start_program
 
 SETS = [(m.name, s, mode) for m in REFERENCE_MODELS for s in SCENARIOS for mode in MODES]

@@ -28,7 +28,6 @@ from .style import limit_with_marks
 __all__ = [
     "CLAIM_ID",
     "COMPROMISE_MODEL",
-    "SCENARIO_OVERRIDES",
     "VARIANTS",
     "compare",
     "comparison_claim",
@@ -41,7 +40,6 @@ __all__ = [
 COMPROMISE_MODEL = "CompromiseController"
 CLAIM_ID = "time_sharing_vs_compromise"
 #: The scenarios of docs/design.md section 5 as parameter overrides on the FMU defaults.
-SCENARIO_OVERRIDES = OVERRIDES
 QUOTE = (
     "In our approach the cost function is completely eliminated according to the idea of time-sharing. "
     "[...] In contrast to the traditional optimal control, that formally is made complicated, because of "
@@ -92,11 +90,11 @@ def compare(
     (e.g. reproduce's with --set on top); ``system`` replaces system_dir's
     ToraClosedLoop.ssp.
     """
-    if scenario not in SCENARIO_OVERRIDES:
-        raise MasterError(f"scenario {scenario!r}: unknown (choose from {', '.join(SCENARIO_OVERRIDES)})")
+    if scenario not in OVERRIDES:
+        raise MasterError(f"scenario {scenario!r}: unknown (choose from {', '.join(OVERRIDES)})")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    settings = dict(parameters) if parameters is not None else SCENARIO_OVERRIDES[scenario]
+    settings = dict(parameters) if parameters is not None else OVERRIDES[scenario]
     system = Path(system) if system is not None else default_system(Path(system_dir))
     compromise = compromise_fmu(Path(system_dir))
     existing_runs = dict(existing_runs or {})

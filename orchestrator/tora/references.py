@@ -47,13 +47,12 @@ from .constants import (
     NATIVE_SYSTEM_FILE,
     SYSTEM_FILE,
 )
-from .scenarios import OVERRIDES as SCENARIOS
+from .scenarios import OVERRIDES
 from .system import closed_loop_connections
 
 __all__ = [
     "CROSS_CHECK_STOP_TIME",
     "REFERENCE_MODELS",
-    "SCENARIOS",
     "ReferenceModel",
     "check_against_references",
     "default_references",
@@ -129,7 +128,7 @@ def start_values(model: ReferenceModel, scenario: str, mode: str, fmu: Path) -> 
     """What ``--start-values`` gives the FMU alone: the scenario's and the mode's values
     that differ from the FMU's own defaults, under the FMU's own names (a block) or the
     container's (the closed loop)."""
-    values = {**SCENARIOS[scenario], MODE_PARAMETER: MODES[mode]}
+    values = {**OVERRIDES[scenario], MODE_PARAMETER: MODES[mode]}
     if model.instance is not None:
         prefix = f"{model.instance}."
         values = {name[len(prefix):]: value for name, value in values.items() if name.startswith(prefix)}
@@ -200,7 +199,7 @@ def write_reference_set(model: ReferenceModel, build_dir: Path, fmus_dir: Path, 
     fmu = build_dir / f"{model.name}.fmu"
     if not fmu.exists():
         raise MasterError(f"{fmu}: not built (run 'tora-cosim build --out {build_dir}')")
-    parameters = {**SCENARIOS[scenario], MODE_PARAMETER: MODES[mode]}
+    parameters = {**OVERRIDES[scenario], MODE_PARAMETER: MODES[mode]}
     run = dict(stop_time=CROSS_CHECK_STOP_TIME, step_size=DEFAULT_STEP_SIZE, parameters=parameters)
     if model.instance is None:
         run.update(algorithm="jacobi", parameter_set=JACOBI_PARAMETER_SET)
@@ -259,7 +258,7 @@ def write_references(build_dir: Path, fmus_dir: Path, models=REFERENCE_MODELS) -
     return [
         path
         for model in models
-        for scenario in SCENARIOS
+        for scenario in OVERRIDES
         for mode in MODES
         for path in write_reference_set(model, build_dir, Path(fmus_dir), scenario, mode)
     ]
@@ -292,15 +291,15 @@ def _scenario_of(result: np.ndarray, path: Path, fmus_dir: Path) -> str:
     names = [f"{prefix}qN{i}" for i in (1, 2, 3)]
     if not all(name in result.dtype.names for name in names):
         raise MasterError(f"{path}: no qN columns to tell the scenario by; give --scenario "
-                          f"({', '.join(SCENARIOS)})")
-    for scenario in SCENARIOS:
+                          f"({', '.join(OVERRIDES)})")
+    for scenario in OVERRIDES:
         reference = read_cross_check_csv(
             reference_folder(fmus_dir, "SsgfptController", scenario, DEFAULT_MODE) / "SsgfptController_ref.csv"
         )
         if all(np.max(np.abs(np.interp(reference["time"], result["time"], result[name]) - reference[f"qN{i}"]))
                <= SCENARIO_TOLERANCE for i, name in enumerate(names, start=1)):
             return scenario
-    raise MasterError(f"{path}: its nominal motions are none of the scenarios {', '.join(SCENARIOS)}; "
+    raise MasterError(f"{path}: its nominal motions are none of the scenarios {', '.join(OVERRIDES)}; "
                       "name the reference with --reference")
 
 
@@ -338,8 +337,8 @@ def default_references(
     """
     result = read_cross_check_csv(result_path)
     single = _is_single_fmu(result)
-    if scenario is not None and scenario not in SCENARIOS:
-        raise MasterError(f"--scenario {scenario!r}: not one of {', '.join(SCENARIOS)}")
+    if scenario is not None and scenario not in OVERRIDES:
+        raise MasterError(f"--scenario {scenario!r}: not one of {', '.join(OVERRIDES)}")
     if mode is not None and mode not in MODES:
         raise MasterError(f"--mode {mode!r}: not one of {', '.join(MODES)}")
     scenario = scenario or _scenario_of(result, result_path, fmus_dir)
