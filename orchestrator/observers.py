@@ -59,6 +59,13 @@ class Recorder:
     def array(self) -> np.ndarray:
         return self._rows[: self._count]
 
+    def to_columns(self) -> dict[str, np.ndarray]:
+        """The recorded rows as column name -> array (Integer/Boolean columns as int64),
+        for callers that do not need pandas (importing it costs a third of a second)."""
+        array = self.array
+        return {name: array[:, index] if kind == "Real" else array[:, index].astype("int64")
+                for index, (name, kind) in enumerate(zip(self.columns, self.types))}
+
     def to_dataframe(self):
         """The recorded rows as a pandas DataFrame; Integer/Boolean columns as int."""
         import pandas as pd

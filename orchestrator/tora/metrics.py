@@ -52,18 +52,19 @@ class CycleTable:
 
 
 def cycle_table(frame, controller: str = "controller", plant: str = "plant") -> CycleTable:
-    """Align a result DataFrame into control cycles (see the module docstring)."""
+    """Align a result (a DataFrame, or a mapping of column name to array such as
+    :meth:`Recorder.to_columns`) into control cycles (see the module docstring)."""
     def column(instance: str, name: str) -> np.ndarray:
         key = f"{instance}.{name}"
-        if key not in frame.columns:
+        if key not in frame:
             raise KeyError(f"result has no column {key!r}")
-        return frame[key].to_numpy(dtype=float)
+        return np.asarray(frame[key], dtype=float)
 
     def optional(name: str) -> np.ndarray | None:
         key = f"{controller}.{name}"
-        return frame[key].to_numpy(dtype=float)[1:] if key in frame.columns else None
+        return np.asarray(frame[key], dtype=float)[1:] if key in frame else None
 
-    time = frame["time"].to_numpy(dtype=float)[:-1]
+    time = np.asarray(frame["time"], dtype=float)[:-1]
     return CycleTable(
         time=time,
         q={i: column(plant, f"q{i}")[:-1] for i in AXES},

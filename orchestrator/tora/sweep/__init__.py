@@ -21,18 +21,21 @@ back to the client, never the DataFrame.
 * **Key.** A run is identified by the first 16 hex digits of the SHA-256 of the
   canonical JSON of its typed parameter values (sorted by name, fixed ones included),
   its mode, stop time, step size, algorithm and parameter set.
-* **The system file** is read once by the client and its bytes go to the workers in a
-  Dask ``UploadFile`` worker plugin, which writes it once into each worker's local
-  directory (named by its SHA-256), also on workers that join or restart later; a
-  remote worker needs no shared file system.  Tasks carry only the file's name and
-  their parameters.  Workers need tora-cosim installed (the task function is imported
-  there); the FMUs come inside the system file.
+* **The system file** is read once by the client, which gives the workers a copy of
+  it (named by its SHA-256; rebuilding the file during a sweep does not change its
+  runs).  The workers of a local cluster read the copy from the sweep's scratch folder.
+  Workers of a given scheduler get its bytes in a Dask ``UploadFile`` worker plugin,
+  which writes it once into each worker's local directory, also on workers that join
+  or restart later; a remote worker needs no shared file system.  Tasks carry only
+  the copy's name and their parameters.  Workers need tora-cosim installed (the task
+  function is imported there); the FMUs come inside the system file.
 * **Resume.** Every finished run is appended at once to ``runs.jsonl`` in the output
   folder.  A new sweep into the same folder reuses every row of the journal whose key it
   plans and whose status is ``ok``; failed and missing runs are (re)done.  Rows of other
   sweeps stay in the journal (compacted to the last row per key), the tables hold this
   sweep's runs only.  Without a journal, a ``sweep.parquet`` there is read instead.
-* **Output.** ``sweep.csv`` and ``sweep.parquet`` (one row per run, in plan order), and
+* **Output.** ``sweep.csv`` and ``sweep.parquet`` (one row per run, in plan order;
+  :class:`SweepResult` holds the same table, as ``rows`` and as a DataFrame ``frame``), and
   for a 2-D grid (exactly two ``--grid`` axes with more than one value, no random
   sample) ``heatmap_<metric>.png`` with one panel per mode.  The default metric,
   ``mean_max_slot_end_error``, is the mean over q1, q2, q3 of each axis's largest
@@ -43,7 +46,7 @@ A failed run (a value the FMU refuses, a step that fails, a worker that dies) be
 row with ``status = "failed: <one line>"`` and NaN metrics; it never stops the sweep.
 
 The package: :mod:`.spec` (options, parsing, columns), :mod:`.plan` (runs and keys),
-:mod:`.worker` (one run), :mod:`.journal` (resume, tables), :mod:`.heatmap`,
+:mod:`.worker` (one run), :mod:`.journal` (resume), :mod:`.tables`, :mod:`.heatmap`,
 :mod:`.progress`, :mod:`.cluster` (Dask), :mod:`.runner` (the sweep), :mod:`.command`
 (the subcommand).
 """

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from ...protocol import ALGORITHMS
@@ -84,7 +85,8 @@ def add_subcommand(sub) -> None:
                    help=f"column drawn in the heatmap of a 2-D grid (default: {DEFAULT_METRIC}, the mean over "
                         "q1..q3 of each axis's largest |qN_i - q_i| at its slot ends)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
-    p.set_defaults(handler=command)
+    # Garbage collection stays off until the cluster starts (orchestrator.collection).
+    p.set_defaults(handler=command, resumes_collection=True)
 
 
 def command(args) -> int:
@@ -105,7 +107,7 @@ def command(args) -> int:
 
 def summary(result: SweepResult, metric: str = DEFAULT_METRIC) -> str:
     """A few lines: counts, the best run by the metric, the files."""
-    frame = result.frame
+    rows = result.rows
     lines = [
         f"sweep       {result.planned} runs ({result.executed} new"
         + (f" on {result.workers} worker(s)" if result.executed else "")
@@ -113,14 +115,14 @@ def summary(result: SweepResult, metric: str = DEFAULT_METRIC) -> str:
     ]
     if result.duplicates:
         lines.append(f"            {result.duplicates} duplicate point(s) run once")
-    ok = frame[frame["status"] == "ok"] if len(frame) else frame
-    values = ok[metric].astype(float) if len(ok) else None
-    if values is not None and values.notna().any():
-        best = ok.loc[values.idxmin()]
+    scored = [(float(row[metric]), index) for index, row in enumerate(rows)
+              if row.get("status") == "ok" and row.get(metric) is not None and not math.isnan(float(row[metric]))]
+    if scored:
+        best = rows[min(scored)[1]]  # the first of equal values
         skip = {"key", "stop_time", "step_size", "algorithm", "parameter_set", *metric_columns(), *TIMING_COLUMNS}
-        described = ", ".join(f"{name}={label(best[name])}" for name in frame.columns if name not in skip)
-        lines.append(f"lowest      {metric} = {best[metric]:.4g} ({described})")
-    for row in frame[frame["status"] != "ok"].head(3).itertuples(index=False) if len(frame) else ():
-        lines.append(f"failed      {row.key}: {row.status[len('failed: '):]}")
+        described = ", ".join(f"{name}={label(best.get(name))}" for name in result.table.columns if name not in skip)
+        lines.append(f"lowest      {metric} = {float(best[metric]):.4g} ({described})")
+    for row in [row for row in rows if row.get("status") != "ok"][:3]:
+        lines.append(f"failed      {row['key']}: {str(row['status'])[len('failed: '):]}")
     lines.append("written     " + ", ".join(str(p) for name, p in result.files.items() if name != "journal"))
     return "\n".join(lines)

@@ -1,18 +1,16 @@
-"""The journal of finished runs (resume) and the sweep's tables."""
+"""The journal of finished runs, from which a sweep resumes."""
 
 from __future__ import annotations
 
 import json
 import logging
-import math
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Mapping
 
-import numpy as np
+from .spec import JOURNAL, PARQUET_FILE
+from .tables import plain
 
-from .spec import CSV_FILE, JOURNAL, PARQUET_FILE
-
-__all__ = ["Journal", "compact_journal", "read_journal", "table", "write_tables"]
+__all__ = ["Journal", "compact_journal", "read_journal"]
 
 LOG = logging.getLogger("tora_cosim.sweep")
 
@@ -34,16 +32,16 @@ def read_journal(out_dir: Path) -> dict[str, dict]:
             LOG.warning("%s: %d damaged or incomplete line(s) ignored (first: line %d); those runs are redone",
                         journal, len(skipped), skipped[0])
     elif (out_dir / PARQUET_FILE).exists():
-        import pandas as pd
+        import pyarrow.parquet as pq
 
         try:
-            table = pd.read_parquet(out_dir / PARQUET_FILE)
+            table = pq.read_table(out_dir / PARQUET_FILE).to_pylist()
         except Exception as error:
             LOG.warning("%s: not read (%s); nothing to resume", out_dir / PARQUET_FILE, error)
             return rows
-        for row in table.to_dict("records"):
+        for row in table:
             if "key" in row:
-                rows[str(row["key"])] = {k: _plain(v) for k, v in row.items()}
+                rows[str(row["key"])] = {k: plain(v) for k, v in row.items()}
     return rows
 
 
@@ -68,12 +66,6 @@ def _journal_row(line: bytes) -> dict | None:
     return row
 
 
-def _plain(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 class Journal:
     """Appends one JSON line per finished run, flushed at once."""
 
@@ -82,7 +74,7 @@ class Journal:
         self._stream = open(self.path, "a", encoding="utf-8")
 
     def append(self, row: Mapping[str, object]) -> None:
-        self._stream.write(json.dumps({k: _plain(v) for k, v in row.items()}) + "\n")
+        self._stream.write(json.dumps({k: plain(v) for k, v in row.items()}) + "\n")
         self._stream.flush()
 
     def close(self) -> None:
@@ -94,27 +86,5 @@ def compact_journal(out_dir: Path, rows: Mapping[str, dict]) -> None:
     partial = path.with_name(path.name + ".part")
     with open(partial, "w", encoding="utf-8") as stream:
         for row in rows.values():
-            stream.write(json.dumps({k: _plain(v) for k, v in row.items()}) + "\n")
+            stream.write(json.dumps({k: plain(v) for k, v in row.items()}) + "\n")
     partial.replace(path)
-
-
-def table(rows: Sequence[Mapping[str, object]], columns: Sequence[str]):
-    import pandas as pd
-
-    frame = pd.DataFrame(list(rows), columns=list(columns))
-    for name in frame.columns:
-        if frame[name].dtype == object:
-            kinds = {type(v) for v in frame[name] if v is not None and not (isinstance(v, float) and math.isnan(v))}
-            if len(kinds) > 1:  # e.g. a String column from differently typed values: Parquet needs one type
-                frame[name] = frame[name].map(lambda v: None if v is None else str(v))
-    return frame
-
-
-def write_tables(frame, out_dir: Path) -> tuple[Path, Path]:
-    """sweep.csv and sweep.parquet (each written to a .part file, then renamed)."""
-    csv, parquet = out_dir / CSV_FILE, out_dir / PARQUET_FILE
-    frame.to_csv(csv.with_name(csv.name + ".part"), index=False)
-    csv.with_name(csv.name + ".part").replace(csv)
-    frame.to_parquet(parquet.with_name(parquet.name + ".part"), engine="pyarrow", index=False)
-    parquet.with_name(parquet.name + ".part").replace(parquet)
-    return csv, parquet

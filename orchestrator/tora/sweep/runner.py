@@ -15,7 +15,7 @@ from ...csvfile import LockedFile
 from ..system import resolve_system
 from .cluster import Cluster
 from .heatmap import write_heatmap
-from .journal import Journal, compact_journal, read_journal, table, write_tables
+from .journal import Journal, compact_journal, read_journal
 from .plan import Plan, Run, SystemInfo, plan_runs
 from .progress import SweepProgress
 from .spec import (
@@ -30,6 +30,7 @@ from .spec import (
     SweepSpec,
     numeric_columns,
 )
+from .tables import Table, write_tables
 from .worker import executing_seconds, exit_at_once, one_line, run_point, system_file_name
 
 __all__ = ["SweepResult", "sweep"]
@@ -39,7 +40,7 @@ __all__ = ["SweepResult", "sweep"]
 class SweepResult:
     """A finished (or interrupted) sweep: its table and what happened."""
 
-    frame: object  # pandas DataFrame, one row per run in plan order
+    table: Table  # one row per run in plan order
     planned: int
     executed: int  # runs sent to the workers by this call
     reused: int  # finished rows taken from an earlier sweep into the same folder
@@ -48,10 +49,23 @@ class SweepResult:
     workers: int
     files: dict[str, Path] = field(default_factory=dict)
     duplicates: int = 0
+    _frame: object = field(default=None, init=False, repr=False)
+
+    @property
+    def rows(self) -> list[dict[str, object]]:
+        """The rows as dicts (column -> value, None where a run has no value)."""
+        return self.table.rows
+
+    @property
+    def frame(self):
+        """The table as a pandas DataFrame, as sweep.parquet reads (built on first use)."""
+        if self._frame is None:
+            self._frame = self.table.frame()
+        return self._frame
 
     @property
     def ok(self) -> bool:
-        return self.failed == 0 and len(self.frame) == self.planned
+        return self.failed == 0 and len(self.table) == self.planned
 
 
 def sweep(
@@ -110,40 +124,41 @@ def _locked_sweep(path, plan, out_dir, metric, client, scheduler, workers, progr
         cluster = Cluster(client, scheduler, workers, connect_timeout)
         journal = Journal(out_dir)
         try:
-            executed, worker_count = _execute(cluster.client, path, plan, pending, rows, journal, bar, reused,
+            executed, worker_count = _execute(cluster, path, plan, pending, rows, journal, bar, reused,
                                               connect_timeout, timeout)
         finally:
             journal.close()
             bar.close()
             cluster.close()
-            frame = _finish(plan, rows, known, out_dir)
+            written = _finish(plan, rows, known, out_dir)
     else:
         bar.start(reused)
         bar.close()
-        frame = _finish(plan, rows, known, out_dir)
+        written = _finish(plan, rows, known, out_dir)
     files = {"csv": out_dir / CSV_FILE, "parquet": out_dir / PARQUET_FILE, "journal": out_dir / JOURNAL}
     heatmap = write_heatmap(plan, rows, metric, out_dir / f"heatmap_{metric}.png")
     if heatmap is not None:
         files["heatmap"] = heatmap
     failed_total = int(sum(1 for row in rows.values() if row.get("status") != "ok"))
-    return SweepResult(frame, len(plan.runs), executed, reused, failed_total, clock.perf_counter() - began,
+    return SweepResult(written, len(plan.runs), executed, reused, failed_total, clock.perf_counter() - began,
                        worker_count, files, plan.duplicates)
 
 
-def _execute(client, path: Path, plan: Plan, pending: list[Run], rows: dict, journal: Journal,
+def _execute(cluster: Cluster, path: Path, plan: Plan, pending: list[Run], rows: dict, journal: Journal,
              bar: SweepProgress, reused: int, connect_timeout: float, run_timeout: float) -> tuple[int, int]:
     """Submit the pending runs, journal each row as it arrives; (runs done, workers)."""
+    client = cluster.client
     try:
         client.wait_for_workers(1, timeout=connect_timeout)
     except Exception as error:
         raise SweepError(f"no Dask worker joined within {connect_timeout:g} s ({one_line(error)})") from None
     worker_count = len(client.nthreads())
-    plugin_name, file_name = _upload_system(client, path)
+    plugin_name, system = _share_system(cluster, path)
     futures = {}
     tag = uuid.uuid4().hex[:8]
     for run in pending:
         task = run.task(plan.stop_time, plan.step_size, plan.algorithm, plan.parameter_set)
-        task["system_file"] = file_name
+        task.update(system)
         future = client.submit(run_point, task, key=f"tora-sweep-{run.key}-{tag}", pure=False, retries=0)
         futures[future] = run
     executed = failed = 0
@@ -161,10 +176,11 @@ def _execute(client, path: Path, plan: Plan, pending: list[Run], rows: dict, jou
     finally:
         for future in futures:
             future.cancel()
-        try:
-            client.unregister_worker_plugin(plugin_name)
-        except Exception:  # the cluster is going away anyway
-            pass
+        if plugin_name is not None:
+            try:
+                client.unregister_worker_plugin(plugin_name)
+            except Exception:  # the cluster is going away anyway
+                pass
     return executed, worker_count
 
 
@@ -223,30 +239,38 @@ def _results(client, futures: dict, timeout: float, connect_timeout: float):
             lonely = None
 
 
-def _upload_system(client, path: Path) -> tuple[str, str]:
-    """Send the system file's bytes to every worker, present and future (a Dask
-    UploadFile worker plugin writes it into each worker's local directory, also on
-    workers that join or restart later); returns the plugin's and the file's name."""
-    from distributed.diagnostics.plugin import UploadFile
+def _share_system(cluster: Cluster, path: Path) -> tuple[str | None, dict[str, str]]:
+    """Give every worker, present and future, this sweep's copy of the system file (a
+    file rebuilt while the sweep runs does not change its runs); returns the worker
+    plugin to unregister afterwards (or None) and what the tasks need to find the copy.
 
+    A local cluster's workers read the copy from its scratch folder.  Other workers
+    get the bytes: a Dask UploadFile worker plugin writes them into each worker's
+    local directory, also on workers that join or restart later."""
     data = path.read_bytes()
     digest = hashlib.sha256(data).hexdigest()
     name = system_file_name(digest)
+    if cluster.shared_folder is not None:
+        copy = cluster.shared_folder / name
+        copy.write_bytes(data)
+        return None, {"system_path": str(copy)}
+    from distributed.diagnostics.plugin import UploadFile
+
     with tempfile.TemporaryDirectory(prefix="tora-sweep-") as folder:
         copy = Path(folder) / name
         copy.write_bytes(data)
         plugin = UploadFile(str(copy), load=False)
     plugin_name = f"tora-sweep-system-{digest[:16]}"
-    client.register_plugin(plugin, name=plugin_name)
-    return plugin_name, name
+    cluster.client.register_plugin(plugin, name=plugin_name)
+    return plugin_name, {"system_file": name}
 
 
-def _finish(plan: Plan, rows: Mapping[str, dict], known: Mapping[str, dict], out_dir: Path):
+def _finish(plan: Plan, rows: Mapping[str, dict], known: Mapping[str, dict], out_dir: Path) -> Table:
     """Tables of this sweep (plan order) and the journal compacted to one row per key;
     returns the table."""
-    frame = table([rows[run.key] for run in plan.runs if run.key in rows], plan.columns)
-    write_tables(frame, out_dir)
+    written = Table([rows[run.key] for run in plan.runs if run.key in rows], plan.columns)
+    write_tables(written, out_dir)
     merged = dict(known)
     merged.update(rows)
     compact_journal(out_dir, merged)
-    return frame
+    return written

@@ -9,6 +9,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ...observers import Recorder
 from ...protocol import MasterError, StepFailed
 from ..api import simulate
 from ..constants import AXES
@@ -19,8 +20,9 @@ __all__ = ["executing_seconds", "exit_at_once", "one_line", "run_metrics", "run_
 
 
 def run_metrics(frame) -> dict[str, float]:
-    """The metrics of one run: axis_metrics of every axis (adaptive_steps=None) and the
-    mean over the axes of the first five (NaN if an axis has none)."""
+    """The metrics of one run (a result DataFrame or columns): axis_metrics of every axis
+    (adaptive_steps=None) and the mean over the axes of the first five (NaN if an axis
+    has none)."""
     table = cycle_table(frame)
     row: dict[str, float] = {}
     for axis in AXES:
@@ -36,12 +38,18 @@ def system_file_name(digest: str) -> str:
     return f"tora-sweep-{digest[:16]}.ssp"
 
 
-def _on_worker(name: str) -> Path:
-    from distributed import get_worker
+def _system_path(task: Mapping[str, object]) -> Path:
+    """The sweep's copy of the system file: ``task["system_path"]`` (a local cluster's
+    workers share the client's disk), else ``task["system_file"]`` in this worker's
+    local directory (uploaded by the sweep)."""
+    if task.get("system_path"):
+        path = Path(str(task["system_path"]))
+    else:
+        from distributed import get_worker
 
-    path = Path(get_worker().local_directory) / name
+        path = Path(get_worker().local_directory) / str(task["system_file"])
     if not path.exists():
-        raise MasterError(f"{name}: the system file did not reach this worker")
+        raise MasterError(f"{path.name}: the system file did not reach this worker")
     return path
 
 
@@ -100,23 +108,27 @@ def _worker_name() -> str:
 def run_point(task: Mapping[str, object], system: str | os.PathLike | None = None) -> dict:
     """Run one point and return its result columns: metrics, wall times, the worker and
     the status.  Never raises for a failing run.  On a worker the system file is the
-    one the sweep uploaded (``task["system_file"]`` in the worker's local directory);
-    ``system`` names a file directly instead."""
+    sweep's copy (see :func:`_system_path`); ``system`` names a file directly instead."""
     began = clock.perf_counter()
     _use_sweep_scratch()
     result: dict[str, object] = {"worker": _worker_name()}
     try:
-        path = Path(system) if system is not None else _on_worker(str(task["system_file"]))
-        frame = simulate(
+        path = Path(system) if system is not None else _system_path(task)
+        # The rows as plain arrays, not a DataFrame: a worker then never imports pandas.
+        recorder = Recorder()
+        simulating = clock.perf_counter()
+        simulate(
             path,
             stop_time=task["stop_time"],
             step_size=task["step_size"],
             parameters=task["parameters"],
             algorithm=task["algorithm"],
             parameter_set=task.get("parameter_set"),
+            record=False,
+            observers=[recorder],
         )
-        result.update(run_metrics(frame))
-        result["sim_wall_time"] = float(frame.attrs["wall_time"])
+        result["sim_wall_time"] = clock.perf_counter() - simulating
+        result.update(run_metrics(recorder.to_columns()))
         result["status"] = "ok"
     except Exception as error:  # every failure of a run is a row, not an abort
         result["status"] = f"failed: {one_line(error)}"
