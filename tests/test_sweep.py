@@ -185,6 +185,45 @@ def test_cli_grid_on_two_local_workers_equals_single_runs(system_file, tmp_path,
     assert heatmap.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and heatmap.stat().st_size > 5000
 
 
+SWEEP_PROCESS = """
+import gc, sys
+from orchestrator import collection
+from orchestrator.tora.cli import main
+from orchestrator.tora.sweep.cluster import Cluster
+from orchestrator.tora.sweep.worker import run_point
+system, out = sys.argv[1:]
+for name in ("first", "second"):
+    code = main(["sweep", "--system", system, "--grid", "controller.Ac1=-2:-1:2", "--stop-time", "0.2",
+                 "--workers", "2", "--out", out + "/" + name, "--no-progress", "--timeout", "60"])
+    assert code == 0, (name, code)
+assert "pandas" not in sys.modules, "the sweep imported pandas in the client"
+assert gc.isenabled(), "the sweep left garbage collection off"
+collection.defer()  # as the command line does before a cluster starts
+cluster = Cluster(workers=1)
+try:
+    assert gc.isenabled(), "collection is still off after the cluster started"
+    task = dict(stop_time=0.05, step_size=0.001, parameters={}, algorithm="gauss-seidel")
+    assert cluster.client.submit(run_point, task, system).result()["status"] == "ok"
+    state = cluster.client.run(lambda: ("pandas" in sys.modules, gc.isenabled()))
+    assert list(state.values()) == [(False, True)], state
+finally:
+    cluster.close()
+print("ok")
+"""
+
+
+def test_the_sweep_process_needs_no_pandas_and_collects_garbage_again(system_file, tmp_path):
+    """What keeps the sweep command's start-up short (benchmarks/sweep.md): neither the
+    client nor a worker imports pandas; garbage collection, off while the command
+    imports, is on again in the client and in its forked workers; a second local
+    cluster in the same process forks and finishes like the first."""
+    completed = subprocess.run([sys.executable, "-c", SWEEP_PROCESS, str(system_file), str(tmp_path)],
+                               capture_output=True, text=True, timeout=TEST_SECONDS - 10)
+    assert completed.returncode == 0 and completed.stdout.strip().endswith("ok"), completed.stderr[-3000:]
+    for name in ("first", "second"):
+        assert len(pd.read_csv(tmp_path / name / "sweep.csv")) == 2
+
+
 def test_random_sample_in_both_modes(system_file, tmp_path, client):
     result = sweep(system_file, uniform={"controller.Lambda": (3.0, 5.0)}, factor={"plant.m": (0.9, 1.1)},
                    samples=2, seed=3, modes=["adaptive", "non_adaptive"], stop_time=1.0, out=tmp_path / "mc",

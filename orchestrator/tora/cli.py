@@ -15,9 +15,7 @@ import sys
 from pathlib import Path
 from typing import Callable, Sequence
 
-from fmus.pythonfmu_compat import FmuBuildError
-
-from .. import __version__
+from .. import __version__, collection
 from ..protocol import ALGORITHMS, MasterError, OutputFailed, StepFailed
 from .constants import DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME
 
@@ -280,6 +278,7 @@ def _interrupt(number, frame) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """The command; SIGTERM and SIGHUP stop it like Ctrl-C from the first moment on."""
     previous = {number: signal.signal(number, _interrupt) for number in STOP_SIGNALS}
+    collection.defer()  # while the command imports what it needs (see orchestrator.collection)
     try:
         return _main(argv)
     except KeyboardInterrupt as interruption:  # before the arguments were understood
@@ -287,6 +286,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tora-cosim: interrupted{reason}", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
+        collection.resume(freeze=False)
         for number, handler in previous.items():
             signal.signal(number, handler)
 
@@ -294,6 +294,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = _parse(parser, argv)
+    if not getattr(args, "resumes_collection", False):  # the sweep resumes it before its cluster starts
+        collection.resume()
     # The CLI shows the FMUs' messages through the FMI log itself (see fmus/support.py).
     os.environ.setdefault("TORA_COSIM_FMU_STDERR", "0")
     logging.basicConfig(
@@ -303,7 +305,7 @@ def _main(argv: Sequence[str] | None) -> int:
     )
     try:
         return args.handler(args)
-    except (MasterError, FmuBuildError) as error:
+    except (MasterError, _build_error()) as error:  # evaluated only when something was raised
         return _report(args, EXIT_USAGE, f"error: {error}")
     except StepFailed as error:
         return _report(args, EXIT_FAILED, f"run failed: {error}; rows up to the failure are kept")
@@ -317,6 +319,14 @@ def _main(argv: Sequence[str] | None) -> int:
         return _report(args, EXIT_USAGE, f"error: {where}{error.strerror or error}")
     except Exception as error:  # a defect: still one line, the traceback with --debug
         return _report(args, EXIT_FAILED, f"internal error: {type(error).__name__}: {error} (--debug shows where)")
+
+
+def _build_error() -> type[Exception]:
+    """fmus' build error, imported only when a command failed (the module costs every
+    command's start 30 ms)."""
+    from fmus.pythonfmu_compat import FmuBuildError
+
+    return FmuBuildError
 
 
 def _report(args, code: int, message: str) -> int:

@@ -8,12 +8,11 @@ from the second core.  A forked worker starts with all of that imported.  Nothin
 the client holds an FMU open while the cluster starts (it reads model descriptions
 only), so the forked workers load their FMUs themselves, as spawned ones would.
 
-Only a process's first local cluster is forked: workers forked from a process in which
-a sweep has already run hang in their first plugin call (seen with distributed
-2026.11, whatever the first cluster's start method; two bare clusters in a row fork
-fine, so it is state a sweep leaves behind, not yet pinned down).  Later clusters are
-spawned, which is slower to start but always works; the command line runs one sweep
-per process, so it always forks.
+Workers forked from a process in which a sweep had already run used to hang in their
+first worker-plugin call (distributed 2026.11); a local cluster's workers get no plugin
+since they read the system file from the sweep's scratch folder (see runner's
+``_share_system``), and every local cluster forks (tests/test_sweep.py runs several
+sweeps in one process).
 """
 
 from __future__ import annotations
@@ -22,17 +21,16 @@ import logging
 import os
 import shutil
 import tempfile
+from pathlib import Path
 
+from ... import collection
 from .spec import SweepError
 from .worker import SCRATCH_VARIABLE, one_line
 
 __all__ = ["Cluster", "START_METHOD"]
 
-#: How a process's first local cluster starts its workers (see the module docstring).
+#: How a local cluster starts its worker processes (see the module docstring).
 START_METHOD = "fork"
-#: How later ones do.
-LATER_START_METHOD = "spawn"
-_local_clusters = 0
 
 
 def _default_workers() -> int:
@@ -44,10 +42,15 @@ def _default_workers() -> int:
 
 def _import_what_runs_need() -> None:
     """Import here, before the workers are forked, what every run imports on its first
-    call (fmpy, pandas): the workers then start with it instead of each importing it
-    on the critical path, and the client needs pandas for the tables anyway."""
+    call and the client has not imported yet (fmpy's FMI 2.0 layer, the C stepping
+    kernel, built here if it is not cached yet): the workers then start with it instead
+    of each loading it on the critical path.  Runs and the client's tables need no
+    pandas (see :mod:`.tables`), so it is not imported at all."""
     import fmpy.fmi2  # noqa: F401
-    import pandas  # noqa: F401
+
+    from ...stepper import library
+
+    library()
 
 
 class Cluster:
@@ -56,12 +59,17 @@ class Cluster:
     def __init__(self, client=None, scheduler: str | None = None, workers: int | None = None,
                  timeout: float = 30.0) -> None:
         self.client, self.cluster, self.owned = client, None, client is None
+        #: A folder on the workers' own disk (a local cluster's), else None.
+        self.shared_folder: Path | None = None
         if client is not None:
             return
         try:
             from dask.distributed import Client, LocalCluster
         except ImportError:
             raise SweepError("the sweep needs Dask: pip install 'tora-cosim[sweep]'") from None
+        if not scheduler:
+            _import_what_runs_need()
+        collection.resume()  # the imports are done; forked workers start with them frozen
         if scheduler:
             try:
                 self.client = Client(scheduler, timeout=f"{timeout}s")
@@ -76,15 +84,11 @@ class Cluster:
             # to a folder of this sweep, removed on close: a worker that is killed (a
             # timeout, SIGTERM) cannot clean up itself, and Dask keeps its scratch space.
             self._scratch = tempfile.mkdtemp(prefix="tora-sweep-workers-")
+            self.shared_folder = Path(self._scratch)
             import dask
 
             self._config = dask.config.set({"temporary-directory": self._scratch})  # the scheduler's too
-            global _local_clusters
-            method = START_METHOD if _local_clusters == 0 else LATER_START_METHOD
-            _local_clusters += 1
-            if method == "fork":
-                _import_what_runs_need()
-            with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+            with dask.config.set({"distributed.worker.multiprocessing-method": START_METHOD}):
                 self.cluster = LocalCluster(
                     env={"TMPDIR": self._scratch, SCRATCH_VARIABLE: self._scratch},
                     local_directory=self._scratch,
