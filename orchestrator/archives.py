@@ -133,8 +133,15 @@ _EXTRACTED: dict[str, tuple[Path, int]] = {}  # content digest -> (folder, pid o
 _CLEANUP_REGISTERED: dict[int, bool] = {}
 
 
+#: Top-level folders of an FMU that no simulation reads (FMI 2.0 section 2.3 and the
+#: layered standards' extra/): not extracted.  Our FMUs carry megabytes of reference
+#: results in extra/, which every worker of a sweep would otherwise inflate first.
+NOT_FOR_SIMULATION = ("documentation/", "sources/", "extra/")
+
+
 def extracted(path: Path) -> Path:
-    """The FMU extracted once per content and process.
+    """The FMU extracted once per content and process, without what only people and
+    build tools read (:data:`NOT_FOR_SIMULATION`).
 
     Every extraction to a new folder would load the FMU's library again from a new
     path, and pythonfmu libraries can never be unloaded: a thousand instances would
@@ -159,12 +166,26 @@ def extracted(path: Path) -> Path:
         folder = Path(tempfile.mkdtemp(prefix="tora-fmu-"))
         _EXTRACTED[digest] = (folder, os.getpid())  # registered first: removed at exit whatever happens next
         try:
-            extract_checked(Path(path), folder)
+            extract_checked(Path(path), folder, _simulation_members(Path(path)))
         except BaseException:
             shutil.rmtree(folder, ignore_errors=True)
             del _EXTRACTED[digest]
             raise
     return folder
+
+
+def _simulation_members(path: Path) -> list[str] | None:
+    """The members of the FMU a simulation needs (None: a damaged archive, which
+    :func:`extract_checked` then reports in its words).  Every name is checked, also
+    of the members left out: an FMU with a name that leaves the archive is refused."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = archive.namelist()
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError):
+        return None
+    for name in names:
+        check_member_name(name, path)
+    return [name for name in names if not name.startswith(NOT_FOR_SIMULATION)]
 
 
 def remove_extracted() -> None:

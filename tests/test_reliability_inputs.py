@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.archives import check_member_name
+from orchestrator.archives import check_member_name, extracted
 from orchestrator.fmu_slave import parse_value
 from orchestrator.protocol import MasterError
 from orchestrator.ssp import BoundValue, ComponentSpec, SystemSpec, write_ssp
@@ -143,6 +143,28 @@ def test_member_names_that_leave_the_archive(name, tmp_path):
 def test_member_names_inside_the_archive_pass(tmp_path):
     for name in ("resources/ToraPlant.fmu", "a/b/c.txt", "x..y/z"):
         assert check_member_name(name, tmp_path / "a.zip") == name
+
+
+def test_an_fmu_is_extracted_without_what_no_simulation_reads(tmp_path):
+    fmu = tmp_path / "Model.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        for name in ("modelDescription.xml", "binaries/linux64/Model.so", "resources/data.txt",
+                     "extra/org.fmi-standard.fmi-ls-ref/reference.csv", "documentation/index.html",
+                     "sources/model.c", "extras.txt"):
+            archive.writestr(name, "x")
+    folder = extracted(fmu)
+    found = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
+    assert found == ["binaries/linux64/Model.so", "extras.txt", "modelDescription.xml", "resources/data.txt"]
+
+
+def test_a_left_out_member_that_leaves_the_archive_is_still_refused(tmp_path):
+    fmu = tmp_path / "Evil.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        archive.writestr("modelDescription.xml", "x")
+        archive.writestr("extra/../../escaped.txt", "x")
+    with pytest.raises(MasterError, match="only paths inside the archive"):
+        extracted(fmu)
+    assert not (tmp_path.parent / "escaped.txt").exists()
 
 
 # -- 3. values checked before they reach an FMU --------------------------------------------------
