@@ -5,8 +5,9 @@ on 1 and on 2 local Dask workers, and on each system given.
                                        [--system SSP ... | --native] [--workers N ...] [--append]
                                        [--out benchmarks/sweep.md]
 
-Each measurement is one ``tora-cosim sweep --workers N --no-progress`` process, timed
-from its start to its exit: starting Python, planning, starting the local cluster and
+Each measurement is one ``tora-cosim sweep --workers N --no-progress`` process (with
+tora-cosim's bytecode written first, as an installed package has it), timed from its
+start to its exit: starting Python, planning, starting the local cluster and
 its worker processes, shipping the system file, all runs, writing the tables, stopping
 the cluster.  The points are a grid over controller.Ac1, so no run is reused (every
 command writes into a fresh folder).  With --repeat the order alternates 1, 2, 1, 2, ...
@@ -55,6 +56,17 @@ def measure(system: Path, workers: int, runs: int, stop_time: float, out: Path) 
     return elapsed, sum(float(row["wall_time"]) for row in rows)
 
 
+def byte_compile_the_package() -> None:
+    """Write the bytecode of tora-cosim's own packages, as ``pip install`` does: in an
+    editable checkout with PYTHONDONTWRITEBYTECODE set every command would compile
+    them again (about 50 ms of each command's start, which no user pays)."""
+    import compileall
+
+    root = HERE.parent
+    for package in ("orchestrator", "controller", "fmus"):
+        compileall.compile_dir(str(root / package), quiet=1)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=8)
@@ -72,6 +84,7 @@ def main(argv=None) -> int:
     counts = args.workers or [1, 2]
     if any(count < 1 for count in counts):
         parser.error("--workers must be at least 1")
+    byte_compile_the_package()
     load_before = os.getloadavg()
     started = datetime.datetime.now().astimezone()
     times: dict[tuple[str, int], list[float]] = {}
