@@ -1,5 +1,5 @@
-"""The commands of the README's "With `fmpy simulate`" and "Use with other tools"
-sections and of docs/other-tools.md, extracted from the Markdown and run as written
+"""The commands of the README's "A first look", of docs/fmus.md's "With `fmpy simulate`"
+and of docs/other-tools.md, extracted from the Markdown and run as written
 (shell blocks of one section as one bash script, each Python block as a script) in a
 folder with the built FMUs under build/ and the sources' fmus/ beside it.  Only the
 stop times are shortened (to at most 6 s, which still covers the 5 s reference sets;
@@ -25,7 +25,8 @@ pytestmark = pytest.mark.third_party  # the snippets drive libcosimpy and Ecos
 ROOT = Path(__file__).resolve().parents[1]
 #: document -> the headings whose sections are run (None: the whole document).
 DOCUMENTS = {
-    "README.md": ("### With `fmpy simulate`", "## Use with other tools"),
+    "README.md": ("## A first look",),
+    "docs/fmus.md": ("## With `fmpy simulate`",),
     "docs/other-tools.md": None,
 }
 MAX_STOP = 6.0
@@ -115,7 +116,8 @@ def _environment() -> dict[str, str]:
 
 def test_the_sections_have_commands():
     names = {case.values[1] for case in CASES}
-    assert {"### With `fmpy simulate`", "## fmpy", "## libcosimpy", "## ecospy", "## A native C/C++ host"} <= names
+    assert {"## A first look", "## With `fmpy simulate`", "## fmpy", "## libcosimpy", "## ecospy",
+            "## A native C/C++ host"} <= names
 
 
 @pytest.mark.parametrize("document, heading, blocks", CASES)
