@@ -173,6 +173,22 @@ def test_a_short_run_checks_against_the_overlap_of_the_references(short_run, cap
     assert "note: compared on the overlap 0..2 s only" in out and out.strip().endswith("check passed")
 
 
+@pytest.mark.parametrize("scenario", ["independent", "near-consistent"])
+def test_a_short_run_finds_its_scenario_on_the_overlap(system_file, tmp_path, capsys, scenario):
+    """Without --scenario the set is told by the qN columns, compared where the run has rows
+    (docs/errors.md's smoke check: a 3 s run, check --overlap)."""
+    from orchestrator.tora.scenarios import OVERRIDES
+
+    out = tmp_path / "short.csv"
+    settings = [item for name, value in OVERRIDES[scenario].items() for item in ("--set", f"{name}={value}")]
+    assert main(["run", "--system", str(system_file), "--stop-time", "3", *settings, "--output", str(out),
+                 "--no-progress"]) == 0
+    capsys.readouterr()
+    code, text, err = _cli(["check", str(out), "--overlap"], capsys)
+    assert code == 0, err
+    assert f"references/{scenario}/adaptive/" in text and text.strip().endswith("check passed")
+
+
 def test_a_changed_short_run_still_fails_on_the_overlap(system_file, tmp_path, capsys):
     out = tmp_path / "changed.csv"
     assert main(["run", "--system", str(system_file), "--stop-time", "2", "--set", "plant.m=2.5", "--output", str(out),

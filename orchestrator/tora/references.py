@@ -296,8 +296,14 @@ def _scenario_of(result: np.ndarray, path: Path, fmus_dir: Path) -> str:
         reference = read_cross_check_csv(
             reference_folder(fmus_dir, "SsgfptController", scenario, DEFAULT_MODE) / "SsgfptController_ref.csv"
         )
-        if all(np.max(np.abs(np.interp(reference["time"], result["time"], result[name]) - reference[f"qN{i}"]))
-               <= SCENARIO_TOLERANCE for i, name in enumerate(names, start=1)):
+        # Compared where both have rows: beyond a shorter result np.interp would hold its
+        # last value and no scenario would match (the smoke check of a 3 s run).
+        inside = (reference["time"] >= result["time"][0]) & (reference["time"] <= result["time"][-1])
+        if inside.any() and all(
+            np.max(np.abs(np.interp(reference["time"][inside], result["time"], result[name])
+                          - reference[f"qN{i}"][inside])) <= SCENARIO_TOLERANCE
+            for i, name in enumerate(names, start=1)
+        ):
             return scenario
     raise MasterError(f"{path}: its nominal motions are none of the scenarios {', '.join(OVERRIDES)}; "
                       "name the reference with --reference")
