@@ -189,6 +189,15 @@ def test_a_short_run_finds_its_scenario_on_the_overlap(system_file, tmp_path, ca
     assert f"references/{scenario}/adaptive/" in text and text.strip().endswith("check passed")
 
 
+def test_a_run_on_another_step_is_told_why_its_scenario_is_unknown(system_file, tmp_path, capsys):
+    out = tmp_path / "coarse.csv"
+    assert main(["run", "--system", str(system_file), "--stop-time", "1", "--step-size", "0.002", "--output", str(out),
+                 "--no-progress"]) == 0
+    capsys.readouterr()
+    code, _, err = _cli(["check", str(out), "--overlap"], capsys)
+    assert code == 2 and "its step 0.002 s is not the references' 0.001 s" in err and "--scenario" in err, err
+
+
 def test_a_changed_short_run_still_fails_on_the_overlap(system_file, tmp_path, capsys):
     out = tmp_path / "changed.csv"
     assert main(["run", "--system", str(system_file), "--stop-time", "2", "--set", "plant.m=2.5", "--output", str(out),

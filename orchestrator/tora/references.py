@@ -305,6 +305,13 @@ def _scenario_of(result: np.ndarray, path: Path, fmus_dir: Path) -> str:
             for i, name in enumerate(names, start=1)
         ):
             return scenario
+    result_step, reference_step = (float(np.median(np.diff(t["time"]))) if len(t) > 1 else None
+                                   for t in (result, reference))
+    if result_step and reference_step and abs(result_step - reference_step) > 1e-9 * reference_step:
+        # qN of row k+1 is qN(t_k): on another step the columns cannot agree
+        raise MasterError(f"{path}: its step {result_step:g} s is not the references' {reference_step:g} s, so its "
+                          f"scenario cannot be told (and its trajectory differs); give --scenario "
+                          f"({', '.join(OVERRIDES)}) to compare anyway, or --reference")
     raise MasterError(f"{path}: its nominal motions are none of the scenarios {', '.join(OVERRIDES)}; "
                       "name the reference with --reference")
 
