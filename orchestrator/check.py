@@ -25,7 +25,7 @@ import numpy as np
 
 from .protocol import MasterError
 
-__all__ = ["CheckReport", "SignalCheck", "check_all", "check_result", "read_cross_check_csv"]
+__all__ = ["CheckReport", "SignalCheck", "check_all", "check_result", "read_cross_check_csv", "rows_at"]
 
 
 @dataclass
@@ -119,6 +119,19 @@ def _tolerance(name: str, value: float) -> float:
     return float(value)
 
 
+def rows_at(t_ref: np.ndarray, t_res: np.ndarray) -> np.ndarray | None:
+    """The reference rows at the times of a result with fewer rows than the reference
+    (one written with an output interval: every k-th communication point), or None
+    when the result has as many rows or some of its times are not reference times."""
+    if len(t_res) >= len(t_ref):
+        return None
+    index = np.clip(np.searchsorted(t_ref, t_res), 1, len(t_ref) - 1)
+    nearest = np.where(np.abs(t_ref[index - 1] - t_res) <= np.abs(t_ref[index] - t_res), index - 1, index)
+    if len(nearest) < 2 or np.any(np.abs(t_ref[nearest] - t_res) > 1e-9):
+        return None
+    return nearest
+
+
 def check_result(
     result_path: Path,
     reference_path: Path,
@@ -149,6 +162,11 @@ def check_result(
         reference = reference[inside]
         t_ref = reference["time"]
         report.notes.append(f"compared on the overlap {t_ref[0]:g}..{t_ref[-1]:g} s only")
+    shared = rows_at(t_ref, t_res)
+    if shared is not None:  # interpolating between its rows would compare what it never held
+        reference = reference[shared]
+        t_ref = reference["time"]
+        report.notes.append(f"compared at the result's {len(t_ref)} rows, a subset of the reference's")
     for name in reference.dtype.names[1:]:
         column = name if instance is None or "." in name else f"{instance}.{name}"
         if column not in result.dtype.names:

@@ -195,7 +195,23 @@ def test_a_run_on_another_step_is_told_why_its_scenario_is_unknown(system_file, 
                  "--no-progress"]) == 0
     capsys.readouterr()
     code, _, err = _cli(["check", str(out), "--overlap"], capsys)
-    assert code == 2 and "its step 0.002 s is not the references' 0.001 s" in err and "--scenario" in err, err
+    assert code == 2 and "its rows are 0.002 s apart" in err and "--scenario" in err, err
+
+
+def test_a_run_written_every_10_ms_checks_at_its_own_rows(system_file, tmp_path, capsys):
+    out = tmp_path / "thin.csv"
+    assert main(["run", "--system", str(system_file), "--stop-time", "5", "--output-interval", "0.01",
+                 "--output", str(out), "--no-progress"]) == 0
+    capsys.readouterr()
+    code, text, err = _cli(["check", str(out)], capsys)
+    assert code == 0, text + err
+    assert "compared at the result's 501 rows" in text and text.strip().endswith("check passed")
+    changed = tmp_path / "changed.csv"
+    assert main(["run", "--system", str(system_file), "--stop-time", "5", "--output-interval", "0.01",
+                 "--set", "plant.m=2.001", "--output", str(changed), "--no-progress"]) == 0
+    capsys.readouterr()
+    code, text, _ = _cli(["check", str(changed)], capsys)
+    assert code == 1 and "check FAILED" in text
 
 
 def test_a_changed_short_run_still_fails_on_the_overlap(system_file, tmp_path, capsys):

@@ -33,7 +33,7 @@ import numpy as np
 from fmus.build import FMU_FOLDER
 from fmus.reference_sets import REFERENCES_FOLDER
 
-from ..check import check_all, read_cross_check_csv
+from ..check import check_all, read_cross_check_csv, rows_at
 from ..fmu_slave import parse_value, read_fmu_description
 from ..protocol import MasterError
 from .api import simulate
@@ -296,22 +296,26 @@ def _scenario_of(result: np.ndarray, path: Path, fmus_dir: Path) -> str:
         reference = read_cross_check_csv(
             reference_folder(fmus_dir, "SsgfptController", scenario, DEFAULT_MODE) / "SsgfptController_ref.csv"
         )
-        # Compared where both have rows: beyond a shorter result np.interp would hold its
-        # last value and no scenario would match (the smoke check of a 3 s run).
-        inside = (reference["time"] >= result["time"][0]) & (reference["time"] <= result["time"][-1])
-        if inside.any() and all(
-            np.max(np.abs(np.interp(reference["time"][inside], result["time"], result[name])
-                          - reference[f"qN{i}"][inside])) <= SCENARIO_TOLERANCE
+        # Compared where both have rows: within the result's time range (beyond a shorter
+        # result np.interp would hold its last value) and at its own rows if it has fewer.
+        inside = (reference["time"] >= result["time"][0] - 1e-9) & (reference["time"] <= result["time"][-1] + 1e-9)
+        reference = reference[inside]
+        shared = rows_at(reference["time"], result["time"])
+        if shared is not None:
+            reference = reference[shared]
+        if len(reference) and all(
+            np.max(np.abs(np.interp(reference["time"], result["time"], result[name]) - reference[f"qN{i}"]))
+            <= SCENARIO_TOLERANCE
             for i, name in enumerate(names, start=1)
         ):
             return scenario
-    result_step, reference_step = (float(np.median(np.diff(t["time"]))) if len(t) > 1 else None
-                                   for t in (result, reference))
-    if result_step and reference_step and abs(result_step - reference_step) > 1e-9 * reference_step:
-        # qN of row k+1 is qN(t_k): on another step the columns cannot agree
-        raise MasterError(f"{path}: its step {result_step:g} s is not the references' {reference_step:g} s, so its "
-                          f"scenario cannot be told (and its trajectory differs); give --scenario "
-                          f"({', '.join(OVERRIDES)}) to compare anyway, or --reference")
+    spacing = float(np.median(np.diff(result["time"]))) if len(result) > 1 else 0.0
+    if abs(spacing - DEFAULT_STEP_SIZE) > 1e-12:
+        # Row k+1 holds qN(t_k): a run on another communication step cannot match.
+        raise MasterError(f"{path}: its nominal motions match none of the scenarios {', '.join(OVERRIDES)} at the "
+                          f"references' times (its rows are {spacing:g} s apart; a run on another communication "
+                          f"step than their {DEFAULT_STEP_SIZE:g} s cannot match): give --scenario to compare "
+                          f"anyway, or --reference")
     raise MasterError(f"{path}: its nominal motions are none of the scenarios {', '.join(OVERRIDES)}; "
                       "name the reference with --reference")
 
