@@ -1,5 +1,5 @@
-"""The commands of the README's "A first look", of docs/fmus.md's "With `fmpy simulate`"
-and of docs/other-tools.md, extracted from the Markdown and run as written
+"""The commands of the README's "A first look", docs/usage.md's "Swapping a block, FMU
+state", docs/fmus.md's "With `fmpy simulate`" and of docs/other-tools.md, extracted from the Markdown and run as written
 (shell blocks of one section as one bash script, each Python block as a script) in a
 folder with the built FMUs under build/ and the sources' fmus/ beside it.  Only the
 stop times are shortened (to at most 6 s, which still covers the 5 s reference sets;
@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: document -> the headings whose sections are run (None: the whole document).
 DOCUMENTS = {
     "README.md": ("## A first look",),
+    "docs/usage.md": ("## Swapping a block, FMU state",),
     "docs/fmus.md": ("## With `fmpy simulate`",),
     "docs/other-tools.md": None,
 }
