@@ -292,10 +292,12 @@ def _scenario_of(result: np.ndarray, path: Path, fmus_dir: Path) -> str:
     if not all(name in result.dtype.names for name in names):
         raise MasterError(f"{path}: no qN columns to tell the scenario by; give --scenario "
                           f"({', '.join(OVERRIDES)})")
+    spacing = float(np.median(np.diff(result["time"]))) if len(result) > 1 else 0.0
     for scenario in OVERRIDES:
         reference = read_cross_check_csv(
             reference_folder(fmus_dir, "SsgfptController", scenario, DEFAULT_MODE) / "SsgfptController_ref.csv"
         )
+        step = float(np.median(np.diff(reference["time"])))
         # Compared where both have rows: within the result's time range (beyond a shorter
         # result np.interp would hold its last value) and at its own rows if it has fewer.
         inside = (reference["time"] >= result["time"][0] - 1e-9) & (reference["time"] <= result["time"][-1] + 1e-9)
@@ -309,13 +311,12 @@ def _scenario_of(result: np.ndarray, path: Path, fmus_dir: Path) -> str:
             for i, name in enumerate(names, start=1)
         ):
             return scenario
-    spacing = float(np.median(np.diff(result["time"]))) if len(result) > 1 else 0.0
-    if abs(spacing - DEFAULT_STEP_SIZE) > 1e-12:
+    if abs(spacing - step) > 1e-9 * step:
         # Row k+1 holds qN(t_k): a run on another communication step cannot match.
         raise MasterError(f"{path}: its nominal motions match none of the scenarios {', '.join(OVERRIDES)} at the "
                           f"references' times (its rows are {spacing:g} s apart; a run on another communication "
-                          f"step than their {DEFAULT_STEP_SIZE:g} s cannot match): give --scenario to compare "
-                          f"anyway, or --reference")
+                          f"step than their {step:g} s cannot match): give --scenario to compare anyway, or "
+                          f"--reference")
     raise MasterError(f"{path}: its nominal motions are none of the scenarios {', '.join(OVERRIDES)}; "
                       "name the reference with --reference")
 
