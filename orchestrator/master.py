@@ -284,8 +284,13 @@ class Execution:
         and shrinks above 50 ms (Ctrl-C stays responsive).  After a failure the
         finished steps reach the observers before the slave's StepFailed is raised.
         """
-        observers = self.observers
         rows, values = kernel.rows, self.values
+        # Observers that take a chunk's rows at once (stepped_rows) get them in one call
+        # after the others have had them row by row (a Python call per row per observer
+        # cost a recorder twice the native FMUs' own stepping); if one of the others stops
+        # the run, they get the rows up to and including that step.
+        chunked = [o for o in self.observers if rows is not None and hasattr(o, "stepped_rows")]
+        observers = [o for o in self.observers if o not in chunked]
         t0, h = self.start_time, self.step_size
         k = slaves_at = self.step_index
         chunk = 1
@@ -294,14 +299,22 @@ class Execution:
                 began = clock.perf_counter()
                 done, failure = kernel.run(k, min(chunk, step_index - k))
                 slaves_at = k + done
-                if observers:
-                    for row in rows[:done] if rows is not None else repeat(values, done):
-                        k += 1
-                        time = t0 + k * h
-                        for observer in observers:
-                            observer.stepped(k, time, row)
-                else:
-                    k = slaves_at
+                first = k
+                try:
+                    if observers:
+                        for row in rows[:done] if rows is not None else repeat(values, done):
+                            k += 1
+                            time = t0 + k * h
+                            for observer in observers:
+                                observer.stepped(k, time, row)
+                    else:
+                        k = slaves_at
+                finally:  # also up to the step at which another observer stopped the run
+                    if chunked and k > first:
+                        steps = np.arange(first + 1, k + 1)
+                        times = t0 + steps * h  # element by element the t0 + k * h of the loop above
+                        for observer in chunked:
+                            observer.stepped_rows(steps, times, rows[: k - first])
                 if failure is not None:
                     kernel.raise_failure(failure, t0 + k * h)
                 elapsed = clock.perf_counter() - began

@@ -52,6 +52,20 @@ class Recorder:
         if step % self.decimation == 0 or step == self._total_steps:
             self._store(step, time, values)
 
+    def stepped_rows(self, steps: np.ndarray, times: np.ndarray, rows: np.ndarray) -> None:
+        """Many steps at once (the master's C kernel hands over a chunk): the same rows
+        as :meth:`stepped` one by one would keep."""
+        if self.decimation > 1:
+            keep = (steps % self.decimation == 0) | (steps == self._total_steps)
+            steps, times, rows = steps[keep], times[keep], rows[keep]
+        count = len(steps)
+        if count:
+            block = self._rows[self._count:self._count + count]
+            block[:, 0] = times
+            block[:, 1:] = rows
+            self._count += count
+            self._last_step = int(steps[-1])
+
     def finished(self, error: BaseException | None) -> None:
         pass
 

@@ -101,7 +101,9 @@ class Observer(Protocol):
     (e.g. StopOnSignal's KeyboardInterrupt) stops the run at that step; the slaves
     may then be ahead, and only ``restore`` of a checkpoint lets the run go on.
     An observer with ``wants_values = False`` lets the master skip the outputs no
-    connection needs.
+    connection needs.  An observer may also have ``stepped_rows(steps, times, rows)``
+    (arrays: the step numbers, their times, one row of values per step): the C kernel
+    then hands it each chunk in one call instead of ``stepped`` per row.
     """
 
     def started(

@@ -358,3 +358,20 @@ def test_the_library_is_built_once_into_the_cache(tmp_path, monkeypatch):
     mtime = built[0].stat().st_mtime_ns
     assert stepper.library() is not None
     assert sorted((tmp_path / "tora-cosim").iterdir()) == built and built[0].stat().st_mtime_ns == mtime
+
+
+@pytest.mark.parametrize("decimation, total", [(1, 50), (7, 50), (7, 49), (50, 50)])
+def test_a_recorder_keeps_the_same_rows_from_chunks_as_from_single_steps(decimation, total):
+    """Recorder.stepped_rows (the C kernel's chunks) keeps exactly the rows stepped would."""
+    rng = np.random.default_rng(decimation + total)
+    values = rng.normal(size=(total + 1, 3))
+    single, chunked = Recorder(decimation), Recorder(decimation)
+    for recorder in (single, chunked):
+        recorder.started(["a", "b", "c"], ["Real", "Real", "Real"], 0.0, values[0], total)
+    for step in range(1, total + 1):
+        single.stepped(step, 0.5 + step * 0.001, values[step])
+    for start, stop in ((1, 4), (4, 5), (5, 33), (33, total + 1)):
+        steps = np.arange(start, stop)
+        chunked.stepped_rows(steps, 0.5 + steps * 0.001, values[start:stop])
+    assert single.array.tobytes() == chunked.array.tobytes()
+    assert chunked.array[-1, 1:].tobytes() == values[total].tobytes()  # the last row always
