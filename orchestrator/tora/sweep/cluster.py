@@ -31,6 +31,17 @@ __all__ = ["Cluster", "START_METHOD"]
 
 #: How a local cluster starts its worker processes (see the module docstring).
 START_METHOD = "fork"
+#: A local cluster's periodic checks, made less frequent: its event-loop tick (20 ms by
+#: default, only for "event loop unresponsive" warnings), the system monitor (500 ms,
+#: for the dashboard) and the nannies' memory check (100 ms; a worker over its memory
+#: limit is still restarted, up to 2 s later).  Together they took half of this
+#: process's CPU time while the runs go (0.145 -> 0.069 s over 8 runs of 30 s on 2
+#: workers), and on 2 cores that time is taken from the runs.
+QUIETER_MONITORS = {
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "2s",
+}
 
 
 def _default_workers() -> int:
@@ -88,7 +99,7 @@ class Cluster:
             import dask
 
             self._config = dask.config.set({"temporary-directory": self._scratch})  # the scheduler's too
-            with dask.config.set({"distributed.worker.multiprocessing-method": START_METHOD}):
+            with dask.config.set({"distributed.worker.multiprocessing-method": START_METHOD, **QUIETER_MONITORS}):
                 self.cluster = LocalCluster(
                     env={"TMPDIR": self._scratch, SCRATCH_VARIABLE: self._scratch},
                     local_directory=self._scratch,
