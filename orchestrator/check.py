@@ -25,7 +25,7 @@ import numpy as np
 
 from .protocol import MasterError
 
-__all__ = ["CheckReport", "SignalCheck", "check_all", "check_result", "read_cross_check_csv", "rows_at"]
+__all__ = ["CheckReport", "SignalCheck", "check_all", "check_result", "inside", "read_cross_check_csv", "rows_at"]
 
 
 @dataclass
@@ -119,6 +119,11 @@ def _tolerance(name: str, value: float) -> float:
     return float(value)
 
 
+def inside(t_ref: np.ndarray, t_res: np.ndarray) -> np.ndarray:
+    """Which reference times lie within the result's time range (1e-9 s either side)."""
+    return (t_ref >= t_res[0] - 1e-9) & (t_ref <= t_res[-1] + 1e-9)
+
+
 def rows_at(t_ref: np.ndarray, t_res: np.ndarray) -> np.ndarray | None:
     """The reference rows at the times of a result with fewer rows than the reference
     (one written with an output interval: every k-th communication point), or None
@@ -154,12 +159,12 @@ def check_result(
     t_res, t_ref = result["time"], reference["time"]
     covered = f"{result_path} covers {t_res[0]:g}..{t_res[-1]:g} s, the reference {t_ref[0]:g}..{t_ref[-1]:g} s"
     if t_res[-1] < t_ref[-1] - 1e-9 or t_res[0] > t_ref[0] + 1e-9:
-        inside = (t_ref >= t_res[0] - 1e-9) & (t_ref <= t_res[-1] + 1e-9)
+        common = inside(t_ref, t_res)
         if not overlap:
             raise MasterError(f"{covered}; check the overlapping part with --overlap")
-        if np.count_nonzero(inside) < 2:
+        if np.count_nonzero(common) < 2:
             raise MasterError(f"{covered}: they do not overlap")
-        reference = reference[inside]
+        reference = reference[common]
         t_ref = reference["time"]
         report.notes.append(f"compared on the overlap {t_ref[0]:g}..{t_ref[-1]:g} s only")
     shared = rows_at(t_ref, t_res)

@@ -33,7 +33,7 @@ import numpy as np
 from fmus.build import FMU_FOLDER
 from fmus.reference_sets import REFERENCES_FOLDER
 
-from ..check import check_all, read_cross_check_csv, rows_at
+from ..check import check_all, inside, read_cross_check_csv, rows_at
 from ..fmu_slave import parse_value, read_fmu_description
 from ..protocol import MasterError
 from .api import simulate
@@ -300,8 +300,7 @@ def _scenario_of(result: np.ndarray, path: Path, fmus_dir: Path) -> str:
         step = float(np.median(np.diff(reference["time"])))
         # Compared where both have rows: within the result's time range (beyond a shorter
         # result np.interp would hold its last value) and at its own rows if it has fewer.
-        inside = (reference["time"] >= result["time"][0] - 1e-9) & (reference["time"] <= result["time"][-1] + 1e-9)
-        reference = reference[inside]
+        reference = reference[inside(reference["time"], result["time"])]
         shared = rows_at(reference["time"], result["time"])
         if shared is not None:
             reference = reference[shared]

@@ -58,19 +58,15 @@ def _csv_cell(kind: str, value) -> str:
     """A cell of sweep.csv: what pandas' to_csv writes (floats by repr, nothing for a gap)."""
     if value is None:
         return ""
-    if kind == "float":
-        return repr(value)
-    return str(value)
+    return repr(value) if kind == "float" else str(value)
 
 
 def _arrow_cell(kind: str, value) -> str:
     """A cell of the text pyarrow reads: strings always quoted, so that a gap (an empty
     unquoted cell) and an empty string stay apart and no string is taken for a number."""
-    if value is None:
-        return ""
-    if kind == "str":
+    if kind == "str" and value is not None:
         return '"' + value.replace('"', '""') + '"'
-    return repr(value) if kind == "float" else str(value)
+    return _csv_cell(kind, value)
 
 
 class Table:
@@ -88,6 +84,13 @@ class Table:
     def __len__(self) -> int:
         return len(self.rows)
 
+    def _cells(self, cell):
+        """Each row's cells, made by ``cell(kind, value)``."""
+        kinds = [self.kinds[name] for name in self.columns]
+        columns = [self.values[name] for name in self.columns]
+        for index in range(len(self.rows)):
+            yield [cell(kind, column[index]) for kind, column in zip(kinds, columns)]
+
     def arrow(self):
         """The table as a pyarrow Table (see the module docstring for why through CSV text)."""
         import io
@@ -97,10 +100,7 @@ class Table:
 
         types = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "str": pa.string(), "null": pa.null()}
         lines = [",".join(_arrow_cell("str", name) for name in self.columns)]
-        kinds = [self.kinds[name] for name in self.columns]
-        columns = [self.values[name] for name in self.columns]
-        for index in range(len(self.rows)):
-            lines.append(",".join(_arrow_cell(kind, column[index]) for kind, column in zip(kinds, columns)))
+        lines += [",".join(cells) for cells in self._cells(_arrow_cell)]
         options = pacsv.ConvertOptions(
             column_types={name: types[self.kinds[name]] for name in self.columns},
             null_values=[""], true_values=["True"], false_values=["False"],
@@ -118,10 +118,7 @@ class Table:
         with open(path, "w", newline="", encoding="utf-8") as stream:
             writer = csv.writer(stream, lineterminator="\n")
             writer.writerow(self.columns)
-            kinds = [self.kinds[name] for name in self.columns]
-            columns = [self.values[name] for name in self.columns]
-            for index in range(len(self.rows)):
-                writer.writerow([_csv_cell(kind, column[index]) for kind, column in zip(kinds, columns)])
+            writer.writerows(self._cells(_csv_cell))
 
 
 def write_tables(table: Table, out_dir: Path) -> tuple[Path, Path]:
