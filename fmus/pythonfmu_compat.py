@@ -72,8 +72,10 @@ LINUX_LIBRARY = PurePosixPath("resources/binaries/linux64/libpythonfmu-export.so
 LINUX_LIBRARY_SHA256 = "4be156a552c16f30eb4395805c59855d8d4086056d0f165442565f6c5fbac0c9"
 #: The environment variable that tells the loader shim where libpython is.
 LIBPYTHON_VARIABLE = "TORA_COSIM_LIBPYTHON"
-SHIM_SOURCE = Path(__file__).resolve().parent / "pythonfmu_shim" / "shim.c"
-SHIM_CFLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra")
+SHIM_FOLDER = Path(__file__).resolve().parent / "pythonfmu_shim"
+#: The shim's C files: the forwarding library and its logging (the messages pythonfmu sends).
+SHIM_SOURCES = (SHIM_FOLDER / "shim.c", SHIM_FOLDER / "logging.c")
+SHIM_CFLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror=implicit-function-declaration")
 SHIM_LIBS = ("-ldl", "-pthread")
 
 
@@ -258,7 +260,7 @@ def _c_string(text: str) -> str:
 
 
 def loader_shim(model_identifier: str, cc: str | None = None) -> bytes:
-    """Compile ``fmus/pythonfmu_shim/shim.c`` into the FMU's ``<id>.so``.
+    """Compile ``fmus/pythonfmu_shim/`` (shim.c, logging.c) into the FMU's ``<id>.so``.
 
     pythonfmu's library calls CPython without being linked to libpython
     (pythonfmu/pythonfmu-export/src/CMakeLists.txt: "on linux, dont link!"), so a
@@ -292,10 +294,10 @@ def loader_shim(model_identifier: str, cc: str | None = None) -> bytes:
     with tempfile.TemporaryDirectory(prefix="tora-shim-") as tmp:
         binary = Path(tmp) / f"{model_identifier}.so"
         command = [
-            *compiler, *SHIM_CFLAGS, f"-I{include}",
+            *compiler, *SHIM_CFLAGS, f"-I{include}", f"-I{SHIM_FOLDER}",
             f"-DSHIM_LIBPYTHON={_c_string(libpython)}",
             f"-DSHIM_REAL_LIBRARY={_c_string(real_library_name(model_identifier))}",
-            str(SHIM_SOURCE), "-o", str(binary), *SHIM_LIBS,
+            *map(str, SHIM_SOURCES), "-o", str(binary), *SHIM_LIBS,
         ]
         try:
             completed = subprocess.run(command, capture_output=True, text=True, timeout=120)

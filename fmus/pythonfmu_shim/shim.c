@@ -36,13 +36,26 @@
  *     CppfmuInstantiateSlave), and a folder without its slavemodule.txt crashes
  *     the host (a segmentation fault on the constructor's error path, observed in
  *     tests/test_native_hosts.py), so "file:/path", "file://localhost/path", a
- *     "%23" or a wrong folder would each crash it.
+ *     "%23" or a wrong folder would each crash it.  A folder whose path holds a
+ *     literal "%20" cannot be written so that pythonfmu reads it back, nor can a
+ *     non-ASCII one in a host with the C locale (the embedded interpreter decodes
+ *     file names as ASCII): such a folder is handed over as /proc/self/fd/<n> of a
+ *     descriptor the shim holds open on the folder until fmi2FreeInstance;
+ *   - logs pythonfmu's messages safely: pythonfmu passes its text (which holds the
+ *     instance name and the slave's words) as the logger's *format* and sends
+ *     "Fatal py exception" messages with no category (cppfmu's Logger::Log via
+ *     PySlaveInstance.cpp), so a '%' in an instance name crashed any host that
+ *     formats with varargs, as FMI 2.0 requires hosts to.  Each instance gets the
+ *     shim's logger, which doubles every '%' and names the category of the status;
+ *   - refuses an instance name that is not UTF-8 (pythonfmu would hand Python a
+ *     NULL string).
  * Calls before a successful fmi2Instantiate return fmi2Error (fmi2GetVersion and
  * fmi2GetTypesPlatform answer without loading anything).
  */
 #define _GNU_SOURCE
 #include <ctype.h>
 #include <dlfcn.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -50,6 +63,7 @@
 #include <unistd.h>
 
 #include "fmi2Functions.h"
+#include "logging.h"
 
 #ifndef SHIM_LIBPYTHON
 #error "compile with -DSHIM_LIBPYTHON=\"/path/to/libpython3.X.so.1.0\""
@@ -149,22 +163,33 @@ static int load_runtime(char *problem, size_t size)
     return 1;
 }
 
-/* Log through the host's logger; '%' doubled, since the message is a format. */
-static void report(const fmi2CallbackFunctions *functions, fmi2String instance, const char *text)
+/* 1 if text is valid UTF-8 (pythonfmu hands such strings to PyUnicode_FromString). */
+static int is_utf8(const char *text)
 {
-    char escaped[8192];
-    size_t j = 0;
-    for (size_t i = 0; text[i] != '\0' && j + 2 < sizeof escaped; i++) {
-        if (text[i] == '%')
-            escaped[j++] = '%';
-        escaped[j++] = text[i];
+    const unsigned char *s = (const unsigned char *)text;
+    while (*s) {
+        size_t extra = *s < 0x80 ? 0 : (*s >> 5) == 0x6 ? 1 : (*s >> 4) == 0xE ? 2 : (*s >> 3) == 0x1E ? 3 : 9;
+        if (extra == 9 || (extra == 1 && *s < 0xC2))
+            return 0;
+        for (size_t k = 1; k <= extra; k++)
+            if ((s[k] & 0xC0) != 0x80)
+                return 0;
+        s += extra + 1;
     }
-    escaped[j] = '\0';
-    if (functions != NULL && functions->logger != NULL)
-        functions->logger(functions->componentEnvironment, instance ? instance : "", fmi2Error,
-                          "logStatusError", escaped);
-    else
-        fprintf(stderr, "%s: %s\n", instance ? instance : "FMU", text);
+    return 1;
+}
+
+/* 1 if pythonfmu reads the folder back as written: no "%20" (it would become a space)
+ * and ASCII only (an interpreter embedded in a host with the C locale decodes file
+ * names as ASCII, and cannot import from a non-ASCII folder). */
+static int pythonfmu_reads_back(const char *folder)
+{
+    if (strstr(folder, "%20") != NULL)
+        return 0;
+    for (const unsigned char *s = (const unsigned char *)folder; *s; s++)
+        if (*s >= 0x80)
+            return 0;
+    return 1;
 }
 
 static int is_fatal(fmi2Component c)
@@ -248,30 +273,44 @@ static char *resource_folder(const char *uri)
     return out;
 }
 
-/* "file://<folder>" for pythonfmu, or NULL and a message if the folder is not usable. */
-static char *pythonfmu_location(const char *uri, char *problem, size_t size)
+/* "file://<folder>" for pythonfmu, or NULL and a message if the folder is not usable.
+ * pythonfmu 0.7.0 strips "file://" and replaces every "%20" by a space, so a folder
+ * it would not read back is named by a descriptor the shim opens on it:
+ * *folder_fd is that descriptor, or -1. */
+static char *pythonfmu_location(const char *uri, int *folder_fd, char *problem, size_t size)
 {
     char *folder = resource_folder(uri);
     char *location, *marker;
+    *folder_fd = -1;
     if (folder == NULL) {
         snprintf(problem, size, "fmuResourceLocation %s is not a file URI of the FMU's resources folder",
                  uri ? uri : "(none)");
         return NULL;
     }
     marker = malloc(strlen(folder) + sizeof "/slavemodule.txt");
-    location = malloc(strlen(folder) + sizeof "file://");
+    location = malloc(strlen(folder) + sizeof "file:///proc/self/fd/2147483647");
     if (marker == NULL || location == NULL) {
         snprintf(problem, size, "out of memory");
         free(folder), free(marker), free(location);
         return NULL;
     }
     sprintf(marker, "%s/slavemodule.txt", folder);
-    sprintf(location, "file://%s", folder);
     if (access(marker, R_OK) != 0) {
         snprintf(problem, size, "fmuResourceLocation %s: %s is not this FMU's resources folder (no slavemodule.txt)",
                  uri, folder);
         free(location);
         location = NULL;
+    } else if (!pythonfmu_reads_back(folder)) {
+        *folder_fd = open(folder, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+        if (*folder_fd < 0) {
+            snprintf(problem, size, "fmuResourceLocation %s: cannot open the folder %s", uri, folder);
+            free(location);
+            location = NULL;
+        } else {
+            sprintf(location, "file:///proc/self/fd/%d", *folder_fd);
+        }
+    } else {
+        sprintf(location, "file://%s", folder);
     }
     free(folder);
     free(marker);
@@ -295,8 +334,17 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     char problem[6144];
     char *location;
     fmi2Component c;
-    int ready;
+    Wrapper *wrapper;
+    int ready, folder_fd;
 
+    if (instanceName == NULL || !is_utf8(instanceName)) {
+        report(functions, NULL, "fmi2Instantiate: the instance name is missing or not UTF-8");
+        return NULL;
+    }
+    if (functions == NULL || fmuGUID == NULL) {
+        report(functions, instanceName, "fmi2Instantiate: no callback functions or no GUID");
+        return NULL;
+    }
     pthread_mutex_lock(&lock);
     ready = load_runtime(problem, sizeof problem);
     pthread_mutex_unlock(&lock);
@@ -304,21 +352,41 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         report(functions, instanceName, problem);
         return NULL;
     }
-    location = pythonfmu_location(fmuResourceLocation, problem, sizeof problem);
+    location = pythonfmu_location(fmuResourceLocation, &folder_fd, problem, sizeof problem);
     if (location == NULL) {
         report(functions, instanceName, problem);
         return NULL;
     }
-    c = real_Instantiate(instanceName, fmuType, fmuGUID, location, functions, visible, loggingOn);
+    wrapper = new_wrapper(functions);
+    if (wrapper == NULL) {
+        free(location);
+        if (folder_fd >= 0)
+            close(folder_fd);
+        report(functions, instanceName, "fmi2Instantiate: out of memory");
+        return NULL;
+    }
+    wrapper->folder_fd = folder_fd;
+    c = real_Instantiate(instanceName, fmuType, fmuGUID, location, &wrapper->ours, visible, loggingOn);
     free(location);
+    if (c == NULL)
+        free_wrapper(wrapper);
+    else
+        remember_wrapper(wrapper, c);
     return c;
 }
 
 void fmi2FreeInstance(fmi2Component c)
 {
-    if (!loaded || c == NULL || forget(c))
-        return; /* after fmi2Fatal the instance is left alone: its memory is lost */
+    Wrapper *wrapper;
+    if (!loaded || c == NULL)
+        return;
+    wrapper = take_wrapper(c);
+    if (forget(c))
+        return; /* after fmi2Fatal the instance is left alone: its memory (and the wrapper
+                 * pythonfmu may still hold) is lost */
     real_FreeInstance(c);
+    if (wrapper != NULL)
+        free_wrapper(wrapper);
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,

@@ -9,7 +9,10 @@
  * step, then terminates and frees.  Exit 0 on success, 3 if fmi2Instantiate returned
  * NULL (after printing "step <status>" of an fmi2DoStep on the NULL instance and
  * freeing it, as a careless host might), 4 if another call failed, 2 for bad
- * arguments or a library that cannot load.
+ * arguments or a library that cannot load.  The instance is named "instance", or
+ * $NATIVE_HOST_INSTANCE; logging is on if $NATIVE_HOST_LOGGING is set.  Log lines are "log <status> <category> <message>", the
+ * message formatted with the logger's varargs as FMI 2.0 asks of a host (a NULL
+ * category prints as "NULL").
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -25,8 +28,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
     va_list args;
     (void)env;
     (void)instance;
-    (void)category;
-    printf("log %d ", (int)status);
+    printf("log %d %s ", (int)status, category == NULL ? "NULL" : category);
     va_start(args, message);
     vprintf(message, args);
     va_end(args);
@@ -79,9 +81,11 @@ int main(int argc, char **argv)
         LOAD(Terminate)
         LOAD(FreeInstance)
         fmi2Component c;
+        const char *name = getenv("NATIVE_HOST_INSTANCE");
 
         printf("version %s %s\n", GetVersion(), GetTypesPlatform());
-        c = Instantiate("instance", fmi2CoSimulation, argv[2], argv[3], &callbacks, fmi2False, fmi2False);
+        c = Instantiate(name != NULL ? name : "instance", fmi2CoSimulation, argv[2], argv[3], &callbacks, fmi2False,
+                        getenv("NATIVE_HOST_LOGGING") != NULL ? fmi2True : fmi2False);
         if (c == NULL) {
             /* What a careless host might do next must not crash either. */
             printf("instantiate NULL\n");
