@@ -104,3 +104,19 @@ def test_a_run_whose_plant_instance_is_named_with_conversions_reports_the_refusa
     assert completed.returncode == 2, completed.stderr[-2000:]
     lines = completed.stderr.strip().splitlines()
     assert len(lines) == 1 and f"{name}: " in lines[0] and "m = -1.0: must be > 0" in lines[0], lines
+
+
+@pytest.mark.parametrize("model", ["ToraPlantNative", "SsgfptControllerNative"])
+def test_the_native_fmus_log_safely_in_any_folder_too(built, native_host, tmp_path, model):
+    """The same hostile host, folder and name for the C FMUs: a refusal, no crash."""
+    from fmpy import read_model_description
+
+    categories = {category.name for category in read_model_description(built / f"{model}.fmu").logCategories}
+    refused = REFUSED[model.removesuffix("Native")]
+    env = {"NATIVE_HOST_INSTANCE": FORMAT_NAME, "NATIVE_HOST_LOGGING": "1"}
+    folder = _folder(tmp_path, "bad\udcff pct%20x #") / model
+    completed = run_host(native_host, built / f"{model}.fmu", folder, {refused: -1.0}, [], env=env)
+    assert completed.returncode == 4, completed.stdout + completed.stderr
+    logs = [line.split(" ", 3) for line in completed.stdout.splitlines() if line.startswith("log ")]
+    assert logs and all(category in categories for _, _, category, _ in logs), (logs, categories)
+    assert any(FORMAT_NAME in message and f"{refused} = -1" in message for *_, message in logs), logs
