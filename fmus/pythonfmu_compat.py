@@ -73,8 +73,8 @@ LINUX_LIBRARY_SHA256 = "4be156a552c16f30eb4395805c59855d8d4086056d0f165442565f6c
 #: The environment variable that tells the loader shim where libpython is.
 LIBPYTHON_VARIABLE = "TORA_COSIM_LIBPYTHON"
 SHIM_FOLDER = Path(__file__).resolve().parent / "pythonfmu_shim"
-#: The shim's C files: the forwarding library and its logging (the messages pythonfmu sends).
-SHIM_SOURCES = (SHIM_FOLDER / "shim.c", SHIM_FOLDER / "logging.c")
+#: The shim's C files: the forwarding library, its resource location and its logging.
+SHIM_SOURCES = tuple(SHIM_FOLDER / name for name in ("shim.c", "location.c", "logging.c"))
 SHIM_CFLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror=implicit-function-declaration")
 SHIM_LIBS = ("-ldl", "-pthread")
 
@@ -260,7 +260,7 @@ def _c_string(text: str) -> str:
 
 
 def loader_shim(model_identifier: str, cc: str | None = None) -> bytes:
-    """Compile ``fmus/pythonfmu_shim/`` (shim.c, logging.c) into the FMU's ``<id>.so``.
+    """Compile ``fmus/pythonfmu_shim/`` into the FMU's ``<id>.so``.
 
     pythonfmu's library calls CPython without being linked to libpython
     (pythonfmu/pythonfmu-export/src/CMakeLists.txt: "on linux, dont link!"), so a

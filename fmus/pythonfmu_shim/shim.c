@@ -22,6 +22,9 @@
  *   - reports a failed step as fmi2Error: pythonfmu's fmi2DoStep returns
  *     fmi2Discard when do_step returns false (cppfmu/fmi_functions.cpp), which
  *     tells a master it may retry with a smaller step; our slaves fail only for good;
+ *   - keeps the FMI 2.0 co-simulation state machine, which pythonfmu does not: a
+ *     call in a mode the standard forbids it in (MODES_ below, FMI 2.0.4 section
+ *     4.2.4) returns fmi2Error after one message and does not reach pythonfmu;
  *   - answers fmi2Fatal to every call on an instance that returned fmi2Fatal, and
  *     skips its fmi2FreeInstance (its memory is lost): FMI 2.0 allows no call after
  *     fmi2Fatal, and pythonfmu reports every Python exception as fmi2Fatal after
@@ -50,12 +53,12 @@
  *   - refuses an instance name that is not UTF-8 (pythonfmu would hand Python a
  *     NULL string).
  * Calls before a successful fmi2Instantiate return fmi2Error (fmi2GetVersion and
- * fmi2GetTypesPlatform answer without loading anything).
+ * fmi2GetTypesPlatform answer without loading anything).  The handle the host gets is
+ * the shim's (instance.h); location.c makes the resource location, logging.c the
+ * messages.
  */
 #define _GNU_SOURCE
-#include <ctype.h>
 #include <dlfcn.h>
-#include <fcntl.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -63,7 +66,7 @@
 #include <unistd.h>
 
 #include "fmi2Functions.h"
-#include "logging.h"
+#include "instance.h"
 
 #ifndef SHIM_LIBPYTHON
 #error "compile with -DSHIM_LIBPYTHON=\"/path/to/libpython3.X.so.1.0\""
@@ -91,10 +94,6 @@ FORWARDED(DECLARE)
 
 static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 static int loaded;
-
-/* Instances that returned fmi2Fatal (few; a linear list is enough). */
-static fmi2Component *fatal;
-static size_t fatal_count, fatal_capacity;
 
 static void anchor(void) {}
 
@@ -163,165 +162,106 @@ static int load_runtime(char *problem, size_t size)
     return 1;
 }
 
-/* 1 if text is valid UTF-8 (pythonfmu hands such strings to PyUnicode_FromString). */
-static int is_utf8(const char *text)
+/* -- the modes each call is allowed in (FMI 2.0.4, table of section 4.2.4) ----------------- */
+#define LIVE (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED | MODE_ERROR)
+#define MODES_SetDebugLogging LIVE
+#define MODES_SetupExperiment MODE_INSTANTIATED
+#define MODES_EnterInitializationMode MODE_INSTANTIATED
+#define MODES_ExitInitializationMode MODE_INITIALIZATION
+#define MODES_Terminate (MODE_STEP_COMPLETE | MODE_STEP_FAILED)
+#define MODES_Reset LIVE
+#define MODES_Get (MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED | MODE_ERROR)
+#define MODES_Set (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE)
+#define MODES_FMUstate LIVE
+#define MODES_GetDirectionalDerivative MODES_Get
+#define MODES_SetRealInputDerivatives (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE)
+#define MODES_GetRealOutputDerivatives (MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED | MODE_ERROR)
+#define MODES_DoStep MODE_STEP_COMPLETE
+#define MODES_CancelStep 0 /* only while an asynchronous step is in progress: never here */
+#define MODES_Status (MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED)
+
+#define SHIM_MAGIC 0x70fa51e2u
+
+const char *mode_name(int mode)
 {
-    const unsigned char *s = (const unsigned char *)text;
-    while (*s) {
-        size_t extra = *s < 0x80 ? 0 : (*s >> 5) == 0x6 ? 1 : (*s >> 4) == 0xE ? 2 : (*s >> 3) == 0x1E ? 3 : 9;
-        if (extra == 9 || (extra == 1 && *s < 0xC2))
-            return 0;
-        for (size_t k = 1; k <= extra; k++)
-            if ((s[k] & 0xC0) != 0x80)
-                return 0;
-        s += extra + 1;
+    switch (mode) {
+    case MODE_INSTANTIATED: return "instantiated";
+    case MODE_INITIALIZATION: return "initialization mode";
+    case MODE_STEP_COMPLETE: return "step complete";
+    case MODE_STEP_FAILED: return "step failed";
+    case MODE_TERMINATED: return "terminated";
+    default: return "error";
     }
-    return 1;
 }
 
-/* 1 if pythonfmu reads the folder back as written: no "%20" (it would become a space)
- * and ASCII only (an interpreter embedded in a host with the C locale decodes file
- * names as ASCII, and cannot import from a non-ASCII folder). */
-static int pythonfmu_reads_back(const char *folder)
+/* The instance behind a handle if the call may go on; else NULL and *refusal is the
+ * answer: fmi2Error (after one message if the mode forbids the call) or fmi2Fatal. */
+static ShimInstance *admit(fmi2Component c, const char *function, int allowed, fmi2Status *refusal)
 {
-    if (strstr(folder, "%20") != NULL)
-        return 0;
-    for (const unsigned char *s = (const unsigned char *)folder; *s; s++)
-        if (*s >= 0x80)
-            return 0;
-    return 1;
-}
-
-static int is_fatal(fmi2Component c)
-{
-    int found = 0;
-    pthread_mutex_lock(&lock);
-    for (size_t i = 0; i < fatal_count && !found; i++)
-        found = fatal[i] == c;
-    pthread_mutex_unlock(&lock);
-    return found;
-}
-
-static fmi2Status after(fmi2Component c, fmi2Status status)
-{
-    if (status == fmi2Fatal && !is_fatal(c)) {
-        pthread_mutex_lock(&lock);
-        if (fatal_count == fatal_capacity) {
-            size_t capacity = fatal_capacity ? 2 * fatal_capacity : 8;
-            fmi2Component *grown = realloc(fatal, capacity * sizeof *grown);
-            if (grown != NULL) {
-                fatal = grown;
-                fatal_capacity = capacity;
-            }
-        }
-        if (fatal_count < fatal_capacity)
-            fatal[fatal_count++] = c;
-        pthread_mutex_unlock(&lock);
+    ShimInstance *s = c;
+    char text[512];
+    *refusal = fmi2Error;
+    if (!loaded || s == NULL || s->magic != SHIM_MAGIC)
+        return NULL;
+    if (s->fatal) {
+        *refusal = fmi2Fatal;
+        return NULL;
     }
+    if ((s->mode & allowed) == 0) {
+        snprintf(text, sizeof text, "%s: %s must not be called in %s", s->name, function, mode_name(s->mode));
+        report(&s->host, s->name, text);
+        return NULL;
+    }
+    s->call = function;
+    s->messages_before = s->messages;
+    return s;
+}
+
+/* A status of pythonfmu's, with what it means for the mode.  pythonfmu fails some calls
+ * without a word (those it does not implement, and any when debug logging is off):
+ * the host is then told which call failed. */
+static fmi2Status settle(ShimInstance *s, fmi2Status status)
+{
+    if (status >= fmi2Error && s->messages == s->messages_before) {
+        char text[512];
+        snprintf(text, sizeof text, "%s: %s returned %s (pythonfmu gave no reason)", s->name, s->call,
+                 status == fmi2Fatal ? "fmi2Fatal" : "fmi2Error");
+        report(&s->host, s->name, text);
+    }
+    if (status == fmi2Fatal)
+        s->fatal = 1;
+    else if (status == fmi2Error)
+        s->mode = MODE_ERROR;
     return status;
 }
 
-/* Forget an instance that is being freed; 1 if it had returned fmi2Fatal. */
-static int forget(fmi2Component c)
+/* settle(), and on success the mode the call leads to. */
+static fmi2Status advance(ShimInstance *s, fmi2Status status, int next)
 {
-    int found = 0;
-    pthread_mutex_lock(&lock);
-    for (size_t i = 0; i < fatal_count; i++) {
-        if (fatal[i] == c) {
-            fatal[i] = fatal[--fatal_count];
-            found = 1;
-            break;
-        }
-    }
-    pthread_mutex_unlock(&lock);
-    return found;
+    if (status == fmi2OK || status == fmi2Warning)
+        s->mode = next;
+    return settle(s, status);
 }
 
-/* The folder a file URI (any of its forms, %XX decoded) or a plain path names;
- * NULL for anything else.  Free it. */
-static char *resource_folder(const char *uri)
-{
-    const char *path;
-    char *out;
-    size_t j = 0;
-    if (uri == NULL)
-        return NULL;
-    if (strncmp(uri, "file://localhost/", 17) == 0)
-        path = uri + 16;
-    else if (strncmp(uri, "file:///", 8) == 0)
-        path = uri + 7;
-    else if (strncmp(uri, "file:/", 6) == 0 && uri[6] != '/')
-        path = uri + 5;
-    else if (uri[0] == '/')
-        return strdup(uri); /* not a URI, but some hosts pass the path itself */
-    else
-        return NULL;
-    out = malloc(strlen(path) + 1);
-    if (out == NULL)
-        return NULL;
-    for (size_t i = 0; path[i] != '\0'; i++) {
-        unsigned int byte;
-        if (path[i] == '%' && isxdigit((unsigned char)path[i + 1]) && isxdigit((unsigned char)path[i + 2]) &&
-            sscanf(path + i + 1, "%2x", &byte) == 1) {
-            out[j++] = (char)byte;
-            i += 2;
-        } else {
-            out[j++] = path[i];
-        }
-    }
-    out[j] = '\0';
-    return out;
-}
+#define ADMIT(c, function, allowed)                                                         \
+    fmi2Status refusal;                                                                     \
+    ShimInstance *s = admit(c, "fmi2" #function, allowed, &refusal);                        \
+    if (s == NULL)                                                                          \
+        return refusal;
 
-/* "file://<folder>" for pythonfmu, or NULL and a message if the folder is not usable.
- * pythonfmu 0.7.0 strips "file://" and replaces every "%20" by a space, so a folder
- * it would not read back is named by a descriptor the shim opens on it:
- * *folder_fd is that descriptor, or -1. */
-static char *pythonfmu_location(const char *uri, int *folder_fd, char *problem, size_t size)
+static void free_instance(ShimInstance *s)
 {
-    char *folder = resource_folder(uri);
-    char *location, *marker;
-    *folder_fd = -1;
-    if (folder == NULL) {
-        snprintf(problem, size, "fmuResourceLocation %s is not a file URI of the FMU's resources folder",
-                 uri ? uri : "(none)");
-        return NULL;
+    while (s->states != NULL) {
+        SavedState *next = s->states->next;
+        free(s->states);
+        s->states = next;
     }
-    marker = malloc(strlen(folder) + sizeof "/slavemodule.txt");
-    location = malloc(strlen(folder) + sizeof "file:///proc/self/fd/2147483647");
-    if (marker == NULL || location == NULL) {
-        snprintf(problem, size, "out of memory");
-        free(folder), free(marker), free(location);
-        return NULL;
-    }
-    sprintf(marker, "%s/slavemodule.txt", folder);
-    if (access(marker, R_OK) != 0) {
-        snprintf(problem, size, "fmuResourceLocation %s: %s is not this FMU's resources folder (no slavemodule.txt)",
-                 uri, folder);
-        free(location);
-        location = NULL;
-    } else if (!pythonfmu_reads_back(folder)) {
-        *folder_fd = open(folder, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-        if (*folder_fd < 0) {
-            snprintf(problem, size, "fmuResourceLocation %s: cannot open the folder %s", uri, folder);
-            free(location);
-            location = NULL;
-        } else {
-            sprintf(location, "file:///proc/self/fd/%d", *folder_fd);
-        }
-    } else {
-        sprintf(location, "file://%s", folder);
-    }
-    free(folder);
-    free(marker);
-    return location;
+    if (s->folder_fd >= 0)
+        close(s->folder_fd);
+    s->magic = 0;
+    free(s->name);
+    free(s);
 }
-
-#define GUARD(c)                                                                            \
-    if (!loaded || (c) == NULL)                                                             \
-        return fmi2Error;                                                                   \
-    if (is_fatal(c))                                                                        \
-        return fmi2Fatal;
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 
@@ -333,9 +273,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 {
     char problem[6144];
     char *location;
-    fmi2Component c;
-    Wrapper *wrapper;
-    int ready, folder_fd;
+    ShimInstance *s;
+    int ready;
 
     if (instanceName == NULL || !is_utf8(instanceName)) {
         report(functions, NULL, "fmi2Instantiate: the instance name is missing or not UTF-8");
@@ -352,158 +291,224 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         report(functions, instanceName, problem);
         return NULL;
     }
-    location = pythonfmu_location(fmuResourceLocation, &folder_fd, problem, sizeof problem);
-    if (location == NULL) {
-        report(functions, instanceName, problem);
-        return NULL;
-    }
-    wrapper = new_wrapper(functions);
-    if (wrapper == NULL) {
-        free(location);
-        if (folder_fd >= 0)
-            close(folder_fd);
+    s = calloc(1, sizeof *s);
+    if (s == NULL || (s->name = strdup(instanceName)) == NULL) {
+        free(s);
         report(functions, instanceName, "fmi2Instantiate: out of memory");
         return NULL;
     }
-    wrapper->folder_fd = folder_fd;
-    c = real_Instantiate(instanceName, fmuType, fmuGUID, location, &wrapper->ours, visible, loggingOn);
+    location = pythonfmu_location(fmuResourceLocation, &s->folder_fd, problem, sizeof problem);
+    if (location == NULL) {
+        report(functions, instanceName, problem);
+        free_instance(s);
+        return NULL;
+    }
+    s->magic = SHIM_MAGIC;
+    s->mode = MODE_INSTANTIATED;
+    s->host = *functions;
+    s->ours = *functions;
+    s->ours.logger = wrapped_logger;
+    s->ours.componentEnvironment = s;
+    s->real = real_Instantiate(instanceName, fmuType, fmuGUID, location, &s->ours, visible, loggingOn);
     free(location);
-    if (c == NULL)
-        free_wrapper(wrapper);
-    else
-        remember_wrapper(wrapper, c);
-    return c;
+    if (s->real == NULL) {
+        free_instance(s);
+        return NULL;
+    }
+    return s;
 }
 
 void fmi2FreeInstance(fmi2Component c)
 {
-    Wrapper *wrapper;
-    if (!loaded || c == NULL)
+    ShimInstance *s = c;
+    if (!loaded || s == NULL || s->magic != SHIM_MAGIC)
         return;
-    wrapper = take_wrapper(c);
-    if (forget(c))
-        return; /* after fmi2Fatal the instance is left alone: its memory (and the wrapper
-                 * pythonfmu may still hold) is lost */
-    real_FreeInstance(c);
-    if (wrapper != NULL)
-        free_wrapper(wrapper);
+    if (s->fatal)
+        return; /* after fmi2Fatal the instance is left alone: its memory (and this record,
+                 * which pythonfmu may still hold) is lost */
+    real_FreeInstance(s->real);
+    free_instance(s);
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
 {
-    GUARD(c)
-    return after(c, real_SetDebugLogging(c, loggingOn, nCategories, categories));
+    ADMIT(c, SetDebugLogging, MODES_SetDebugLogging)
+    return settle(s, real_SetDebugLogging(s->real, loggingOn, nCategories, categories));
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    GUARD(c)
-    return after(c, real_SetupExperiment(c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime));
+    ADMIT(c, SetupExperiment, MODES_SetupExperiment)
+    return settle(s, real_SetupExperiment(s->real, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime));
 }
 
-#define NO_ARGUMENTS(name)                                                                  \
+#define TRANSITION(name, next)                                                              \
     fmi2Status fmi2##name(fmi2Component c)                                                  \
     {                                                                                       \
-        GUARD(c)                                                                            \
-        return after(c, real_##name(c));                                                    \
+        ADMIT(c, name, MODES_##name)                                                        \
+        return advance(s, real_##name(s->real), next);                                      \
     }
-NO_ARGUMENTS(EnterInitializationMode)
-NO_ARGUMENTS(ExitInitializationMode)
-NO_ARGUMENTS(Terminate)
-NO_ARGUMENTS(Reset)
-NO_ARGUMENTS(CancelStep)
+TRANSITION(EnterInitializationMode, MODE_INITIALIZATION)
+TRANSITION(ExitInitializationMode, MODE_STEP_COMPLETE)
+TRANSITION(Terminate, MODE_TERMINATED)
+TRANSITION(Reset, MODE_INSTANTIATED)
 
-#define VALUES(name, type, qualifier)                                                       \
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    ADMIT(c, CancelStep, MODES_CancelStep)
+    return settle(s, real_CancelStep(s->real));
+}
+
+#define VALUES(name, type, qualifier, allowed)                                              \
     fmi2Status fmi2##name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,       \
                           qualifier type value[])                                           \
     {                                                                                       \
-        GUARD(c)                                                                            \
-        return after(c, real_##name(c, vr, nvr, value));                                    \
+        ADMIT(c, name, allowed)                                                             \
+        return settle(s, real_##name(s->real, vr, nvr, value));                             \
     }
-VALUES(GetReal, fmi2Real, )
-VALUES(GetInteger, fmi2Integer, )
-VALUES(GetBoolean, fmi2Boolean, )
-VALUES(GetString, fmi2String, )
-VALUES(SetReal, fmi2Real, const)
-VALUES(SetInteger, fmi2Integer, const)
-VALUES(SetBoolean, fmi2Boolean, const)
-VALUES(SetString, fmi2String, const)
+VALUES(GetReal, fmi2Real, , MODES_Get)
+VALUES(GetInteger, fmi2Integer, , MODES_Get)
+VALUES(GetBoolean, fmi2Boolean, , MODES_Get)
+VALUES(GetString, fmi2String, , MODES_Get)
+VALUES(SetReal, fmi2Real, const, MODES_Set)
+VALUES(SetInteger, fmi2Integer, const, MODES_Set)
+VALUES(SetBoolean, fmi2Boolean, const, MODES_Set)
+VALUES(SetString, fmi2String, const, MODES_Set)
+
+/* -- FMU states: each remembers the mode it was taken in, and restores it ------------------ */
+static SavedState **saved(ShimInstance *s, fmi2FMUstate state)
+{
+    SavedState **link = &s->states;
+    while (*link != NULL && (*link)->state != state)
+        link = &(*link)->next;
+    return link;
+}
+
+static fmi2Status remember(ShimInstance *s, fmi2Status status, fmi2FMUstate state, int mode)
+{
+    SavedState *entry;
+    if (status > fmi2Warning || state == NULL)
+        return settle(s, status);
+    entry = *saved(s, state);
+    if (entry == NULL) {
+        entry = calloc(1, sizeof *entry);
+        if (entry == NULL) {
+            report(&s->host, s->name, "fmi2GetFMUstate: out of memory");
+            return fmi2Error;
+        }
+        entry->state = state;
+        entry->next = s->states;
+        s->states = entry;
+    }
+    entry->mode = mode;
+    return status;
+}
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    GUARD(c)
-    return after(c, real_GetFMUstate(c, state));
+    ADMIT(c, GetFMUstate, MODES_FMUstate)
+    if (state == NULL)
+        return settle(s, real_GetFMUstate(s->real, state));
+    return remember(s, real_GetFMUstate(s->real, state), *state, s->mode);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
-    GUARD(c)
-    return after(c, real_SetFMUstate(c, state));
+    SavedState *entry;
+    ADMIT(c, SetFMUstate, MODES_FMUstate)
+    entry = *saved(s, state);
+    return advance(s, real_SetFMUstate(s->real, state), entry != NULL ? entry->mode : MODE_STEP_COMPLETE);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    GUARD(c)
-    return after(c, real_FreeFMUstate(c, state));
+    ADMIT(c, FreeFMUstate, MODES_FMUstate)
+    if (state != NULL && *state != NULL) {
+        SavedState **link = saved(s, *state);
+        if (*link != NULL) {
+            SavedState *entry = *link;
+            *link = entry->next;
+            free(entry);
+        }
+    }
+    return settle(s, real_FreeFMUstate(s->real, state));
 }
 
+/* Serialized states carry their mode in one byte ahead of pythonfmu's bytes. */
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
-    GUARD(c)
-    return after(c, real_SerializedFMUstateSize(c, state, size));
+    fmi2Status status;
+    ADMIT(c, SerializedFMUstateSize, MODES_FMUstate)
+    status = settle(s, real_SerializedFMUstateSize(s->real, state, size));
+    if (status <= fmi2Warning && size != NULL)
+        *size += 1;
+    return status;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
-    GUARD(c)
-    return after(c, real_SerializeFMUstate(c, state, bytes, size));
+    SavedState *entry;
+    ADMIT(c, SerializeFMUstate, MODES_FMUstate)
+    if (bytes == NULL || size < 1) {
+        report(&s->host, s->name, "fmi2SerializeFMUstate: no room for the state");
+        return fmi2Error;
+    }
+    entry = *saved(s, state);
+    bytes[0] = (fmi2Byte)(entry != NULL ? entry->mode : MODE_STEP_COMPLETE);
+    return settle(s, real_SerializeFMUstate(s->real, state, bytes + 1, size - 1));
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
 {
-    GUARD(c)
-    return after(c, real_DeSerializeFMUstate(c, bytes, size, state));
+    int mode;
+    ADMIT(c, DeSerializeFMUstate, MODES_FMUstate)
+    mode = bytes != NULL && size >= 1 ? (unsigned char)bytes[0] : 0;
+    if (state == NULL || (mode & LIVE) == 0 || (mode & (mode - 1)) != 0) {
+        report(&s->host, s->name, "fmi2DeSerializeFMUstate: these bytes are not a state of this FMU");
+        return fmi2Error;
+    }
+    return remember(s, real_DeSerializeFMUstate(s->real, bytes + 1, size - 1, state), *state, mode);
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference unknowns[], size_t nUnknown,
                                         const fmi2ValueReference knowns[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[])
 {
-    GUARD(c)
-    return after(c, real_GetDirectionalDerivative(c, unknowns, nUnknown, knowns, nKnown, dvKnown, dvUnknown));
+    ADMIT(c, GetDirectionalDerivative, MODES_GetDirectionalDerivative)
+    return settle(s, real_GetDirectionalDerivative(s->real, unknowns, nUnknown, knowns, nKnown, dvKnown, dvUnknown));
 }
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[])
 {
-    GUARD(c)
-    return after(c, real_SetRealInputDerivatives(c, vr, nvr, order, value));
+    ADMIT(c, SetRealInputDerivatives, MODES_SetRealInputDerivatives)
+    return settle(s, real_SetRealInputDerivatives(s->real, vr, nvr, order, value));
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[])
 {
-    GUARD(c)
-    return after(c, real_GetRealOutputDerivatives(c, vr, nvr, order, value));
+    ADMIT(c, GetRealOutputDerivatives, MODES_GetRealOutputDerivatives)
+    return settle(s, real_GetRealOutputDerivatives(s->real, vr, nvr, order, value));
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentCommunicationPoint)
 {
     fmi2Status status;
-    GUARD(c)
-    status = real_DoStep(c, currentCommunicationPoint, communicationStepSize,
+    ADMIT(c, DoStep, MODES_DoStep)
+    status = real_DoStep(s->real, currentCommunicationPoint, communicationStepSize,
                          noSetFMUStatePriorToCurrentCommunicationPoint);
-    return after(c, status == fmi2Discard ? fmi2Error : status);
+    return settle(s, status == fmi2Discard ? fmi2Error : status);
 }
 
 #define STATUS(name, type)                                                                  \
-    fmi2Status fmi2##name(fmi2Component c, const fmi2StatusKind s, type *value)             \
+    fmi2Status fmi2##name(fmi2Component c, const fmi2StatusKind kind, type *value)          \
     {                                                                                       \
-        GUARD(c)                                                                            \
-        return after(c, real_##name(c, s, value));                                          \
+        ADMIT(c, name, MODES_Status)                                                        \
+        return settle(s, real_##name(s->real, kind, value));                                \
     }
 STATUS(GetStatus, fmi2Status)
 STATUS(GetRealStatus, fmi2Real)
