@@ -28,6 +28,8 @@ STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal"
 FMI2_TYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int, "Enumeration": ctypes.c_int}
 _SETTERS = {"Real": "fmi2SetReal", "Integer": "fmi2SetInteger", "Boolean": "fmi2SetBoolean", "Enumeration": "fmi2SetInteger"}
 _GETTERS = {"Real": "fmi2GetReal", "Integer": "fmi2GetInteger", "Boolean": "fmi2GetBoolean", "Enumeration": "fmi2GetInteger"}
+#: The FMI calls a step makes without fmpy's wrappers.
+_RAW_CALLS = {*_SETTERS.values(), *_GETTERS.values(), "fmi2DoStep"}
 
 
 class FmuError(MasterError):
@@ -218,7 +220,9 @@ class FmuSlave:
             )
         except Exception as error:
             raise FmuError(f"{self.path}: cannot load its binary for this platform ({error})") from None
-        self._functions = self.fmu._functions
+        # fmpy types every FMI function on the FMU's ``dll`` (ctypes keeps one function object
+        # per name): those raw calls, without fmpy's checking wrapper, step the FMU.
+        self._functions = {name: getattr(self.fmu.dll, name) for name in _RAW_CALLS}
         self._component = None
 
     def _check_binary(self) -> None:

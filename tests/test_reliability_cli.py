@@ -259,10 +259,13 @@ def test_the_api_builds_its_default_system_in_the_user_cache_not_the_working_fol
     assert (folder / "ToraClosedLoop.ssp").exists() and (folder / "sources.sha256").exists()
 
 
-def test_ci_uses_a_virtual_environment_of_its_own():
+def test_ci_uses_virtual_environments_of_its_own():
+    """The README's test command in one temporary environment, the floor job in another."""
     script = (ROOT / ".ci" / "run").read_text()
-    assert "rm -rf .venv" not in script and 'venv="$(mktemp -d' in script and "trap 'rm -rf \"$venv\"' EXIT" in script
-    assert "pip install '.[test]'" in script and "python -m pytest" in script
+    assert "rm -rf .venv" not in script and 'venv="$(mktemp -d' in script and 'floor="$(mktemp -d' in script
+    assert "trap 'rm -rf \"$venv\" \"$floor\"' EXIT" in script
+    assert "pip install '.[test]' && ruff check . && python -m pytest" in script
+    assert "pip install -c \"$floor/constraints.txt\" '.[test-core]'" in script and 'pytest -m "not integration"' in script
 
 
 def test_a_quote_in_an_instance_name_keeps_the_header_readable(built, tmp_path):
