@@ -262,11 +262,16 @@ def _assert_complete_rows(path: Path):
 
 
 def test_sigkill_at_any_moment_leaves_only_complete_rows(system_file, tmp_path):
+    """Killed at several moments after its first rows are written (so that the moments
+    fall inside the run on a machine of any load)."""
     counts = []
-    for delay in (0.9, 1.3, 1.7, 2.2):
+    for delay in (0.0, 0.1, 0.3, 0.6):
         out = tmp_path / f"killed_{delay}.csv"
         process = subprocess.Popen([*CLI, "run", "--system", str(system_file), "--stop-time", "30", "--output",
                                     str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not (out.exists() and out.stat().st_size > 1000):
+            time.sleep(0.01)
         time.sleep(delay)
         process.kill()
         process.wait(timeout=30)
