@@ -120,3 +120,23 @@ def test_the_native_fmus_log_safely_in_any_folder_too(built, native_host, tmp_pa
     logs = [line.split(" ", 3) for line in completed.stdout.splitlines() if line.startswith("log ")]
     assert logs and all(category in categories for _, _, category, _ in logs), (logs, categories)
     assert any(FORMAT_NAME in message and f"{refused} = -1" in message for *_, message in logs), logs
+
+
+@pytest.mark.parametrize("name", ["pct%20x", "ünï %2541 #"])
+def test_the_fmus_and_the_system_may_live_in_a_folder_named_with_escapes(built, system_file, tmp_path, name):
+    """The FMU's own path: fmpy simulates the copied FMU, tora-cosim runs the copied system
+    with the copied plant swapped in."""
+    import shutil
+
+    folder = tmp_path / name
+    folder.mkdir()
+    plant = Path(shutil.copy(built / "ToraPlant.fmu", folder / "ToraPlant.fmu"))
+    system = Path(shutil.copy(system_file, folder / "ToraClosedLoop.ssp"))
+    fmpy = subprocess.run([str(Path(sys.executable).parent / "fmpy"), "simulate", str(plant), "--stop-time", "0.05",
+                           "--output-file", str(tmp_path / "fmpy.csv")], capture_output=True, text=True, timeout=300)
+    assert fmpy.returncode == 0, fmpy.stderr[-2000:]
+    run = subprocess.run([sys.executable, "-m", "orchestrator.tora.cli", "run", "--system", str(system), "--plant",
+                          str(plant), "--stop-time", "0.05", "--output", str(folder / "r.csv")],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert len((folder / "r.csv").read_text().splitlines()) == 1 + 51
