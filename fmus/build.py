@@ -156,7 +156,8 @@ def _post_process(raw: Path, target: Path, recipe: FmuRecipe, units: dict[str, s
             if name == "modelDescription.xml":
                 sink.writestr(name, add_units(compat.complete_model_structure(data), units))
             elif name.startswith("binaries/"):
-                entries = compat.platform_binaries(name, data, recipe.model_name) if name.endswith(".so") else {}
+                guid = compat.model_guid(source.read("modelDescription.xml"))
+                entries = compat.platform_binaries(name, data, recipe.model_name, guid) if name.endswith(".so") else {}
                 for entry, binary in entries.items():
                     _write_executable(sink, entry, binary)
             else:

@@ -259,7 +259,7 @@ def _c_string(text: str) -> str:
     return '"' + "".join(f"\\x{byte:02x}" for byte in text.encode()) + '"'
 
 
-def loader_shim(model_identifier: str, cc: str | None = None) -> bytes:
+def loader_shim(model_identifier: str, guid: str, cc: str | None = None) -> bytes:
     """Compile ``fmus/pythonfmu_shim/`` into the FMU's ``<id>.so``.
 
     pythonfmu's library calls CPython without being linked to libpython
@@ -270,6 +270,7 @@ def loader_shim(model_identifier: str, cc: str | None = None) -> bytes:
     (``<id>_pythonfmu.so`` beside it) and forwards every FMI call.  It also reports a
     failed fmi2DoStep as fmi2Error (cppfmu/fmi_functions.cpp returns fmi2Discard,
     which invites a retry) and keeps calls away from an instance after fmi2Fatal.
+    ``guid`` is the FMU's: pythonfmu checks none, so the shim refuses another one.
     """
     from .native_build import CompilerNotFound, NativeBuildError, find_compiler, fmpy_include_dir
 
@@ -297,6 +298,7 @@ def loader_shim(model_identifier: str, cc: str | None = None) -> bytes:
             *compiler, *SHIM_CFLAGS, f"-I{include}", f"-I{SHIM_FOLDER}",
             f"-DSHIM_LIBPYTHON={_c_string(libpython)}",
             f"-DSHIM_REAL_LIBRARY={_c_string(real_library_name(model_identifier))}",
+            f"-DSHIM_GUID={_c_string(guid)}", f"-DSHIM_MODEL={_c_string(model_identifier)}",
             *map(str, SHIM_SOURCES), "-o", str(binary), *SHIM_LIBS,
         ]
         try:
@@ -309,12 +311,23 @@ def loader_shim(model_identifier: str, cc: str | None = None) -> bytes:
         return binary.read_bytes()
 
 
+def model_guid(model_description: bytes) -> str:
+    """The guid attribute of a modelDescription.xml."""
+    from xml.etree import ElementTree
+
+    guid = ElementTree.fromstring(model_description).get("guid")
+    if not guid:
+        raise FmuBuildError("pythonfmu wrote a modelDescription.xml without a guid")
+    return guid
+
+
 def real_library_name(model_identifier: str) -> str:
     """pythonfmu's library inside the FMU, beside the shim that loads it."""
     return f"{model_identifier}_pythonfmu.so"
 
 
-def platform_binaries(name: str, data: bytes, model_identifier: str, cc: str | None = None) -> dict[str, bytes]:
+def platform_binaries(name: str, data: bytes, model_identifier: str, guid: str,
+                      cc: str | None = None) -> dict[str, bytes]:
     """The archive entries that replace pythonfmu's binary entry ``name``.
 
     Linux: the shim as ``<id>.so`` and pythonfmu's library, checked and with its exit
@@ -327,5 +340,5 @@ def platform_binaries(name: str, data: bytes, model_identifier: str, cc: str | N
     check_library(data, SUPPORTED_VERSION)
     return {
         f"binaries/linux64/{real_library_name(model_identifier)}": disarm_exit_hook(data),
-        f"binaries/linux64/{model_identifier}.so": loader_shim(model_identifier, cc),
+        f"binaries/linux64/{model_identifier}.so": loader_shim(model_identifier, guid, cc),
     }

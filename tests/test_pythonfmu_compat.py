@@ -178,7 +178,8 @@ def faulty(tmp_path_factory) -> dict[str, Path]:
                     if variant == "plain":
                         sink.writestr(name, compat.disarm_exit_hook(data))
                     else:
-                        for entry, binary in compat.platform_binaries(name, data, "Faulty").items():
+                        guid = compat.model_guid(source.read("modelDescription.xml"))
+                        for entry, binary in compat.platform_binaries(name, data, "Faulty", guid).items():
                             sink.writestr(entry, binary)
                 elif not name.startswith("binaries/"):
                     sink.writestr(name, data)
@@ -213,7 +214,7 @@ def test_a_python_without_shared_libpython_records_none_and_the_shim_says_so(nat
                         lambda name: 0 if name == "Py_ENABLE_SHARED" else real_config(name))
     assert compat.libpython_path() == ""
     with pytest.warns(UserWarning, match="no shared libpython"):
-        shim = compat.loader_shim("ToraPlant")
+        shim = compat.loader_shim("ToraPlant", "guid")
     folder = tmp_path / "fmu"
     with zipfile.ZipFile(built / "ToraPlant.fmu") as archive:
         archive.extractall(folder)

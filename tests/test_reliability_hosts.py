@@ -140,3 +140,17 @@ def test_the_fmus_and_the_system_may_live_in_a_folder_named_with_escapes(built, 
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
     assert len((folder / "r.csv").read_text().splitlines()) == 1 + 51
+
+
+@pytest.mark.parametrize("model", PYTHONFMU_MODELS)
+def test_a_wrong_guid_is_refused_with_one_message(built, native_host, tmp_path, model):
+    """pythonfmu checks no GUID; the shim does, as the native FMUs do."""
+    from tests.test_native_hosts import unpacked
+
+    library, guid, resources, _ = unpacked(built / f"{model}.fmu", tmp_path)
+    completed = subprocess.run([str(native_host), str(library), "{not-" + guid + "}", resources, "1", "0.001"],
+                               env={}, capture_output=True, text=True, timeout=60)
+    assert completed.returncode == 3, completed.stdout + completed.stderr  # NULL from fmi2Instantiate
+    logs = [line for line in completed.stdout.splitlines() if line.startswith("log ")]
+    assert len(logs) == 1 and logs[0].startswith("log 3 logStatusError instance: wrong GUID"), logs
+    assert model in logs[0] and guid in logs[0], logs

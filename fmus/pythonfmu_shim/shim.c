@@ -51,7 +51,7 @@
  *     formats with varargs, as FMI 2.0 requires hosts to.  Each instance gets the
  *     shim's logger, which doubles every '%' and names the category of the status;
  *   - refuses an instance name that is not UTF-8 (pythonfmu would hand Python a
- *     NULL string).
+ *     NULL string), and a GUID that is not the FMU's (SHIM_GUID; pythonfmu checks none).
  * Calls before a successful fmi2Instantiate return fmi2Error (fmi2GetVersion and
  * fmi2GetTypesPlatform answer without loading anything).  The handle the host gets is
  * the shim's (instance.h); location.c makes the resource location, logging.c the
@@ -73,6 +73,9 @@
 #endif
 #ifndef SHIM_REAL_LIBRARY
 #error "compile with -DSHIM_REAL_LIBRARY=\"<id>_pythonfmu.so\""
+#endif
+#if !defined(SHIM_GUID) || !defined(SHIM_MODEL)
+#error "compile with -DSHIM_GUID=\"<the FMU's guid>\" -DSHIM_MODEL=\"<id>\""
 #endif
 
 #define LIBPYTHON_VARIABLE "TORA_COSIM_LIBPYTHON"
@@ -282,6 +285,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     if (functions == NULL || fmuGUID == NULL) {
         report(functions, instanceName, "fmi2Instantiate: no callback functions or no GUID");
+        return NULL;
+    }
+    if (strcmp(fmuGUID, SHIM_GUID) != 0) { /* pythonfmu checks none */
+        snprintf(problem, sizeof problem, "%s: wrong GUID: this binary belongs to %s with GUID %s, not %.200s",
+                 instanceName, SHIM_MODEL, SHIM_GUID, fmuGUID);
+        report(functions, instanceName, problem);
         return NULL;
     }
     pthread_mutex_lock(&lock);
