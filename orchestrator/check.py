@@ -4,7 +4,8 @@
    reference's range around it, widened over neighbouring samples); any sample
    outside it fails.  ``validate_result`` resamples the reference to 1000 points,
    which cuts the few-millisecond torque spikes at slot starts out of their own
-   band, so its ``validate_signal`` is called here at the reference's resolution;
+   band, so its ``validate_signal`` band is made here at the reference's resolution
+   (in numpy: see :func:`_band`);
 2. a strict element-wise test on the reference's time grid:
    |result - reference| <= atol + rtol * max|reference| per signal.
 
@@ -12,6 +13,11 @@ References are CSV files in the FMI cross-check layout.  Their columns are eithe
 full result names (``plant.q1``) or an FMU's own variable names (``q1``), which are
 looked up under ``instance`` (which reference belongs to which instance is the
 caller's knowledge; see :mod:`orchestrator.tora.references`).
+
+A result is never held whole: it is streamed (:mod:`orchestrator.csvreader`) once to
+validate it and learn its time span, then once more for all references together, each
+reference time compared as soon as the result's rows around it have passed.  Memory is
+the references' and a block's, whatever the size of the result.
 """
 
 from __future__ import annotations
@@ -23,9 +29,11 @@ from typing import Sequence
 
 import numpy as np
 
+from .csvreader import ResultInfo, columns_of, read_whole, scan_result
 from .protocol import MasterError
 
-__all__ = ["CheckReport", "SignalCheck", "check_all", "check_result", "inside", "read_cross_check_csv", "rows_at"]
+__all__ = ["CheckReport", "SignalCheck", "check_all", "check_result", "inside", "max_errors", "read_cross_check_csv",
+           "rows_at", "rows_at_result"]
 
 
 @dataclass
@@ -76,41 +84,12 @@ class CheckReport:
 
 
 def read_cross_check_csv(path: Path) -> np.ndarray:
-    """A CSV with a quoted header and numeric rows, as a structured array (time first).
-
-    Refused with a one-line MasterError (so ``check`` exits 2, not 1): a file that is
-    not a regular file (a FIFO would block), whose last line is incomplete, a row
-    with a field too few or too many, a non-numeric value, and times that do not
-    increase from row to row (duplicated rows)."""
-    import io
-
-    import pandas as pd
-
-    from .csvfile import read_complete_lines
-
-    path = Path(path)
-    data = read_complete_lines(path)
-    try:
-        frame = pd.read_csv(io.BytesIO(data))
-    except Exception as error:
-        raise MasterError(f"{path}: not a readable CSV ({str(error).splitlines()[0]})") from None
-    if frame.empty or frame.columns[0] != "time":
-        raise MasterError(f"{path}: not a result file (the first column must be 'time')")
-    separators = len(frame.columns) - 1
-    for number, line in enumerate(data.split(b"\n")[1:-1], start=2):
-        if line.count(b",") != separators:
-            raise MasterError(f"{path}: line {number} has {line.count(b',') + 1} fields, the header {separators + 1}")
-    try:
-        values = frame.to_numpy(dtype=float)
-    except ValueError:
-        raise MasterError(f"{path}: has non-numeric values") from None
-    steps = np.diff(values[:, 0])
-    if not np.all(steps > 0):
-        bad = int(np.argmin(steps > 0))
-        raise MasterError(f"{path}: the time does not increase from line {bad + 2} to line {bad + 3} "
-                          f"({values[bad, 0]!r} -> {values[bad + 1, 0]!r}: duplicated or out-of-order rows)")
-    dtype = np.dtype([(str(name), np.float64) for name in frame.columns])
-    return np.rec.fromarrays(values.T, dtype=dtype)
+    """A reference-sized CSV (a quoted header and numeric rows) whole, as a structured
+    array, time first; refused with a one-line MasterError (so ``check`` exits 2, not 1)
+    as :mod:`orchestrator.csvreader` says (not a regular file, compressed, binary, empty,
+    no rows, an incomplete last line, a field too few or too many, a non-numeric value,
+    times that do not increase, more than MAX_WHOLE_BYTES of values)."""
+    return read_whole(Path(path))
 
 
 def _tolerance(name: str, value: float) -> float:
@@ -119,9 +98,9 @@ def _tolerance(name: str, value: float) -> float:
     return float(value)
 
 
-def inside(t_ref: np.ndarray, t_res: np.ndarray) -> np.ndarray:
-    """Which reference times lie within the result's time range (1e-9 s either side)."""
-    return (t_ref >= t_res[0] - 1e-9) & (t_ref <= t_res[-1] + 1e-9)
+def inside(t_ref: np.ndarray, first: float, last: float) -> np.ndarray:
+    """Which reference times lie within a result's time range first..last (1e-9 s either side)."""
+    return (t_ref >= first - 1e-9) & (t_ref <= last + 1e-9)
 
 
 def rows_at(t_ref: np.ndarray, t_res: np.ndarray) -> np.ndarray | None:
@@ -137,6 +116,92 @@ def rows_at(t_ref: np.ndarray, t_res: np.ndarray) -> np.ndarray | None:
     return nearest
 
 
+def rows_at_result(reference: np.ndarray, info: ResultInfo) -> np.ndarray | None:
+    """:func:`rows_at` for a streamed result: its times are read only when it has fewer
+    rows than the reference (and so are no more than the reference holds)."""
+    if info.rows >= len(reference):
+        return None
+    return rows_at(reference["time"], np.concatenate([block[:, 0] for block in columns_of(info.path, ["time"])]))
+
+
+def _band(t_ref: np.ndarray, y_ref: np.ndarray, num: int, dx: int = 20, dy: float = 0.1):
+    """The tube of ``fmpy.util.validate_signal`` (t_band, y_min, y_max) in numpy alone
+    (scipy would double ``check``'s memory): the reference resampled to ``num`` points,
+    a moving min/max over ``dx`` samples, widened by ``dy`` of its range.  The times of
+    a reference increase strictly (the reader refuses others), so fmpy's nudging of
+    repeated times has nothing to do; tests/test_check_streaming.py compares the two."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    t_band = np.linspace(start=t_ref[0], stop=t_ref[-1], num=num)
+    y_band = np.interp(t_band, t_ref, y_ref)
+    low, high = float(np.min(y_band)), float(np.max(y_band))
+    width = (0.5 if low == 0 else abs(low) * dy) if low == high else (high - low) * dy
+    windows = sliding_window_view(np.pad(y_band, (dx // 2, dx - 1 - dx // 2), mode="edge"), dx)
+    return t_band, windows.min(axis=1) - width, windows.max(axis=1) + width
+
+
+def _outside(band, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """fmpy's outliers: samples outside the tube, not counting those at or beyond its ends."""
+    t_band, y_min, y_max = band
+    out = (y < np.interp(t, t_band, y_min)) | (y > np.interp(t, t_band, y_max))
+    return out & (t > t_band[0]) & (t < t_band[-1])
+
+
+class _Comparison:
+    """One reference against result columns as the result's rows stream past: the
+    result interpolated at each reference time once the rows around it have passed."""
+
+    def __init__(self, reference: np.ndarray, pairs: Sequence[tuple[int, str]], band: bool) -> None:
+        self.t_ref = np.ascontiguousarray(reference["time"])
+        self.pairs = list(pairs)  # (position among the streamed columns, reference column)
+        self.y_ref = [np.ascontiguousarray(reference[name]) for _, name in self.pairs]
+        self.next = 0
+        self.max_error = [-np.inf] * len(self.pairs)
+        self.at_time = [math.nan] * len(self.pairs)
+        self.outside = [0] * len(self.pairs)
+        num = min(len(self.t_ref), 100_000)
+        self.bands = [_band(self.t_ref, y, num) for y in self.y_ref] if band else None
+
+    def feed(self, t: np.ndarray, values: np.ndarray, fresh: int, final: bool = False) -> None:
+        """Rows t, values (the first ``fresh`` carried over from the block before)."""
+        stop = len(self.t_ref) if final else int(np.searchsorted(self.t_ref, t[-1], side="right"))
+        if stop > self.next:
+            x = self.t_ref[self.next:stop]
+            for j, (position, _) in enumerate(self.pairs):
+                errors = np.abs(np.interp(x, t, values[:, position]) - self.y_ref[j][self.next:stop])
+                worst = int(np.argmax(errors))  # the first maximum, or the first NaN
+                current = self.max_error[j]
+                if errors[worst] > current or (math.isnan(errors[worst]) and not math.isnan(current)):
+                    self.max_error[j], self.at_time[j] = float(errors[worst]), float(x[worst])
+            self.next = stop
+        if self.bands is not None and not final:
+            for j, (position, _) in enumerate(self.pairs):
+                self.outside[j] += int(np.count_nonzero(_outside(self.bands[j], t[fresh:], values[fresh:, position])))
+
+
+def _stream(info: ResultInfo, columns: Sequence[str], comparisons: Sequence[_Comparison]) -> None:
+    """One pass over the result feeding every comparison (the last row of a block is
+    carried into the next, so a reference time between two blocks has both rows)."""
+    carry = None
+    for block in columns_of(info.path, ["time", *columns]):
+        rows = block if carry is None else np.concatenate((carry, block))
+        for comparison in comparisons:
+            comparison.feed(rows[:, 0], rows[:, 1:], 0 if carry is None else 1)
+        carry = block[-1:]
+    for comparison in comparisons:
+        comparison.feed(carry[:, 0], carry[:, 1:], 1, final=True)
+
+
+def max_errors(info: ResultInfo, jobs: Sequence[tuple[np.ndarray, Sequence[tuple[str, str]]]]) -> list[list[float]]:
+    """For each (reference, [(result column, reference column)]): max |result - reference|
+    per pair at the reference's times, the result interpolated; all in one pass."""
+    columns = sorted({column for _, pairs in jobs for column, _ in pairs})
+    comparisons = [_Comparison(reference, [(columns.index(c), name) for c, name in pairs], band=False)
+                   for reference, pairs in jobs]
+    _stream(info, columns, comparisons)
+    return [comparison.max_error for comparison in comparisons]
+
+
 def check_result(
     result_path: Path,
     reference_path: Path,
@@ -150,16 +215,18 @@ def check_result(
     A result that covers less time than the reference is refused (MasterError),
     unless ``overlap``: then only the reference's samples inside the result's time
     range are compared (a short smoke run against long references)."""
-    from fmpy.util import validate_signal
+    return check_all(result_path, [(reference_path, instance)], atol, rtol, overlap)[0]
 
-    atol, rtol = _tolerance("atol", atol), _tolerance("rtol", rtol)
-    result = read_cross_check_csv(result_path)
+
+def _planned(info: ResultInfo, reference_path: Path, instance: str | None, overlap: bool):
+    """(report, reference rows to compare, [(result column, reference column)])."""
     reference = read_cross_check_csv(reference_path)
     report = CheckReport(Path(reference_path))
-    t_res, t_ref = result["time"], reference["time"]
-    covered = f"{result_path} covers {t_res[0]:g}..{t_res[-1]:g} s, the reference {t_ref[0]:g}..{t_ref[-1]:g} s"
-    if t_res[-1] < t_ref[-1] - 1e-9 or t_res[0] > t_ref[0] + 1e-9:
-        common = inside(t_ref, t_res)
+    t_ref = reference["time"]
+    covered = (f"{info.path} covers {info.first_time:g}..{info.last_time:g} s, the reference "
+               f"{t_ref[0]:g}..{t_ref[-1]:g} s")
+    if info.last_time < t_ref[-1] - 1e-9 or info.first_time > t_ref[0] + 1e-9:
+        common = inside(t_ref, info.first_time, info.last_time)
         if not overlap:
             raise MasterError(f"{covered}; check the overlapping part with --overlap")
         if np.count_nonzero(common) < 2:
@@ -167,32 +234,36 @@ def check_result(
         reference = reference[common]
         t_ref = reference["time"]
         report.notes.append(f"compared on the overlap {t_ref[0]:g}..{t_ref[-1]:g} s only")
-    shared = rows_at(t_ref, t_res)
+    shared = rows_at_result(reference, info)
     if shared is not None:  # interpolating between its rows would compare what it never held
         reference = reference[shared]
-        t_ref = reference["time"]
-        report.notes.append(f"compared at the result's {len(t_ref)} rows, a subset of the reference's")
+        report.notes.append(f"compared at the result's {len(reference)} rows, a subset of the reference's")
+    pairs = []
     for name in reference.dtype.names[1:]:
         column = name if instance is None or "." in name else f"{instance}.{name}"
-        if column not in result.dtype.names:
+        if column in info.names:
+            pairs.append((column, name))
+        else:
             report.problems.append(f"result has no column {column!r}")
-            continue
-        y_ref = reference[name]
-        y = np.interp(t_ref, t_res, result[column])
-        errors = np.abs(y - y_ref)
-        worst = int(np.argmax(errors))
-        tolerance = atol + rtol * float(np.max(np.abs(y_ref)))
-        *_, outside = validate_signal(
-            t=t_res.copy(), y=result[column].copy(), t_ref=t_ref.copy(), y_ref=y_ref.copy(), num=min(len(t_ref), 100_000)
-        )
-        report.signals.append(
-            SignalCheck(column, float(errors[worst]), float(t_ref[worst]), tolerance, float(np.mean(outside)))
-        )
-    return report
+    return report, reference, pairs
 
 
 def check_all(
     result_path: Path, references: Sequence[tuple[Path, str | None]], atol: float, rtol: float,
-    overlap: bool = False,
+    overlap: bool = False, info: ResultInfo | None = None,
 ) -> list[CheckReport]:
-    return [check_result(result_path, path, instance, atol, rtol, overlap) for path, instance in references]
+    """Every reference against one result, the result streamed once (after the pass of
+    :func:`~orchestrator.csvreader.scan_result`, or ``info`` from one already made)."""
+    atol, rtol = _tolerance("atol", atol), _tolerance("rtol", rtol)
+    info = info or scan_result(Path(result_path))
+    plans = [_planned(info, Path(path), instance, overlap) for path, instance in references]
+    columns = sorted({column for _, _, pairs in plans for column, _ in pairs})
+    comparisons = [_Comparison(reference, [(columns.index(c), name) for c, name in pairs], band=True)
+                   for _, reference, pairs in plans]
+    _stream(info, columns, comparisons)
+    for (report, reference, pairs), comparison in zip(plans, comparisons):
+        for j, (column, name) in enumerate(pairs):
+            tolerance = atol + rtol * float(np.max(np.abs(reference[name])))
+            report.signals.append(SignalCheck(column, comparison.max_error[j], comparison.at_time[j], tolerance,
+                                              comparison.outside[j] / info.rows))
+    return [report for report, _, _ in plans]
