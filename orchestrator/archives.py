@@ -13,12 +13,14 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import shutil
 import zipfile
 from pathlib import Path, PurePosixPath
 
+from .literals import parse_real
 from .protocol import MasterError
 
 __all__ = [
@@ -41,9 +43,12 @@ def limit(default: int) -> int:
     if not text:
         return default
     try:
-        value = int(float(text))
-    except ValueError:
-        raise MasterError(f"{variable}={text!r}: expected a number of bytes") from None
+        number = parse_real(text, variable)
+    except MasterError:
+        number = math.nan
+    if not math.isfinite(number):
+        raise MasterError(f"{variable}={text!r}: expected a number of bytes")
+    value = int(number)
     if value <= 0:
         raise MasterError(f"{variable}={text!r}: expected a positive number of bytes")
     return value

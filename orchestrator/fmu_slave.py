@@ -18,6 +18,7 @@ from typing import Sequence
 import numpy as np
 
 from .archives import MAX_XML_BYTES, check_member_name, extracted, read_member, remove_extracted
+from .literals import parse_integer, parse_real
 from .protocol import MasterError, StepFailed, did_you_mean
 
 __all__ = ["FmuError", "FmuRefused", "FmuSlave", "extracted", "parse_value", "read_fmu_description", "remove_extracted"]
@@ -86,16 +87,15 @@ def read_fmu_description(path: Path):
 
 
 def parse_value(kind: str, value: object, where: str):
-    """A start value from text or Python, checked against the variable type; an
-    Integer must fit FMI's 32 bits, a value an SSP bound as another type is refused."""
+    """A start value from text or Python, checked against the variable type; numbers as
+    :mod:`orchestrator.literals` reads them (an Integer is an integer literal or a Python
+    integer: ``2.0`` and ``1e0`` are refused), an Integer must fit FMI's 32 bits, a value
+    an SSP bound as another type is refused."""
     bound = getattr(value, "ssp_type", None)
     if bound is not None and bound != kind and {bound, kind} != {"Integer", "Enumeration"}:
         raise MasterError(f"{where}: the system file binds an ssv:{bound} value ({value!s}) to this {kind} variable")
     if kind == "Real":
-        try:
-            return float(value)
-        except (TypeError, ValueError):
-            raise MasterError(f"{where}: {value!r} is not a Real") from None
+        return parse_real(value, where)
     if kind == "Boolean":
         if isinstance(value, bool):
             return value
@@ -106,16 +106,7 @@ def parse_value(kind: str, value: object, where: str):
             return False
         raise MasterError(f"{where}: {value!r} is not a Boolean (use true or false)")
     if kind in ("Integer", "Enumeration"):
-        try:
-            number = int(str(value).strip()) if not isinstance(value, (int, float)) else value
-        except ValueError:
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise MasterError(f"{where}: {value!r} is not an Integer") from None
-        if isinstance(number, float) and not number.is_integer():
-            raise MasterError(f"{where}: {value!r} is not an Integer")
-        number = int(number)
+        number = parse_integer(value, where)
         if not INT32_MIN <= number <= INT32_MAX:
             raise MasterError(f"{where}: {value!r} is outside the 32-bit Integer range [{INT32_MIN}, {INT32_MAX}]")
         return number
@@ -203,6 +194,7 @@ class FmuSlave:
         outputs = [v for v in self.description.modelVariables if v.causality == "output" and v.type in order]
         self.output_names = [v.name for v in sorted(outputs, key=lambda v: order[v.type])]
         self.messages: deque[tuple[int, str]] = deque(maxlen=50)
+        self._message_count = 0  # messages kept so far: those of one call are the last few
         self._logging_on = logging_on
         self._unzip_dir = extracted(self.path)
         self._check_binary()
@@ -380,6 +372,7 @@ class FmuSlave:
         if status > 0 or LOG.isEnabledFor(logging.DEBUG):
             text = text.removeprefix(f"{self.name}: ")
             self.messages.append((status, text))
+            self._message_count += 1
             level = logging.WARNING if status in (1, 2) else logging.INFO if status > 2 else logging.DEBUG
             LOG.log(level, "%s: %s", self.name, text)
 
@@ -388,21 +381,27 @@ class FmuSlave:
         from fmpy.fmi1 import FMICallException
 
         self._require_usable(what)
+        before = self._message_count
         try:
             action()
         except FMICallException as error:
             self._fatal = self._fatal or error.status >= 4
             status = STATUS_NAMES[error.status] if 0 <= error.status < len(STATUS_NAMES) else str(error.status)
-            raise FmuRefused(f"{self.name}: {what} returned {status}: {self._last_message()}") from None
-        except Exception as error:
-            raise FmuRefused(f"{self.name}: {what} failed: {error}") from None
+            raise FmuRefused(f"{self.name}: {what} returned {status}: {self._last_message(before)}") from None
+        except Exception as error:  # fmpy's own words ("Failed to instantiate model"): the FMU's reason first
+            reason = self._last_message(before, default="")
+            raise FmuRefused(f"{self.name}: {what} failed: {reason or error}") from None
 
-    def _last_message(self) -> str:
+    def _last_message(self, since: int | None = None, default: str = "no message from the FMU") -> str:
         """The FMU's most telling recent message (pythonfmu's own 'Fatal py exception'
-        boilerplate only when there is nothing else), without a repeated instance name."""
-        relevant = [text for status, text in self.messages if status > 0]
+        boilerplate only when there is nothing else), without a repeated instance name;
+        with ``since`` (a message count) only what the FMU sent after it: a call's own."""
+        messages = list(self.messages)
+        if since is not None:
+            messages = messages[len(messages) - min(len(messages), self._message_count - since):]
+        relevant = [text for status, text in messages if status > 0]
         telling = [text for text in relevant if not text.startswith("Fatal py exception encountered")]
-        chosen = (telling or relevant or ["no message from the FMU"])[-1]
+        chosen = (telling or relevant or [default])[-1]
         chosen = chosen.removeprefix(f"{self.name}: ").strip()
         return " ".join(chosen.split())
 

@@ -23,6 +23,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from .literals import parse_real
 from .protocol import ALGORITHMS, Connection, MasterError, Observer, Slave, StepFailed, steps_between
 
 __all__ = [
@@ -57,10 +58,11 @@ class Execution:
     ) -> None:
         if algorithm not in ALGORITHMS:
             raise MasterError(f"unknown algorithm {algorithm!r}: choose one of {', '.join(ALGORITHMS)}")
+        step_size, start_time = parse_real(step_size, "step size"), parse_real(start_time, "start time")
         steps_between(start_time, start_time, step_size)  # validates the step size
         self.slaves = list(slaves)
-        self.step_size = float(step_size)
-        self.start_time = float(start_time)
+        self.step_size = step_size
+        self.start_time = start_time
         self.algorithm = algorithm
         self.observers = list(observers)
         self.step_index = 0
@@ -145,7 +147,7 @@ class Execution:
         unknown = set(start_values) - set(self._by_name)
         if unknown:
             raise MasterError(f"start values for unknown instance(s): {', '.join(sorted(unknown))}")
-        self.stop_time = float(stop_time)
+        self.stop_time = parse_real(stop_time, "stop time")
         self.total_steps = steps_between(self.start_time, self.stop_time, self.step_size)
         for slave in self.slaves:
             slave.setup(self.start_time, self.stop_time)

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Iterable, Iterator, Mapping, Sequence
 
 from .fmu_slave import FmuSlave, read_fmu_description
+from .literals import parse_real
 from .master import Connection, Execution, MasterError
 from .observers import CsvWriter, ProgressBar, Recorder
 from .protocol import did_you_mean
@@ -23,6 +24,7 @@ __all__ = [
     "open_execution",
     "parse_assignment",
     "prepared_system",
+    "refuse_bad_unconnected",
     "refuse_output_over_inputs",
     "resolve_connections",
     "run_components",
@@ -133,6 +135,7 @@ def decimation_for(output_interval: float | None, step_size: float) -> int:
     """Steps per result row for an output interval (None: every step)."""
     if output_interval is None:
         return 1
+    output_interval = parse_real(output_interval, "output interval")
     ratio = output_interval / step_size
     decimation = round(ratio) if ratio == ratio and abs(ratio) < 1e15 else 0
     if decimation < 1 or abs(decimation - ratio) > 1e-6:
@@ -182,10 +185,49 @@ def prepared_system(
                 hint = did_you_mean(instance, list(start_values))
                 raise MasterError(f"--set {name}: there is no instance {instance!r} in {path.name}{hint}")
             start_values[instance][variable] = value
+        refuse_bad_unconnected(unconnected, components, spec.connections, connect, path.name)
         connections = resolve_connections(spec.connections, replaced, connect, unconnected)
-        step = _first_given(step_size, spec.step_size, default_step_size, what=f"{path.name}: step size")
-        stop = _first_given(stop_time, spec.stop_time, default_stop_time, what=f"{path.name}: stop time")
+        step = parse_real(_first_given(step_size, spec.step_size, default_step_size, what=f"{path.name}: step size"),
+                          "step size")
+        stop = parse_real(_first_given(stop_time, spec.stop_time, default_stop_time, what=f"{path.name}: stop time"),
+                          "stop time")
         yield Prepared(components, connections, start_values, spec.start_time, stop, step, str(path))
+
+
+def refuse_bad_unconnected(
+    unconnected: Sequence[str],
+    components: Sequence[tuple[str, Path]],
+    connections: Sequence[Connection],
+    connect: Sequence[str],
+    system: str,
+) -> None:
+    """``--unconnected`` names an input that a connection feeds (of the system or a
+    ``--connect``); anything else (an output, a parameter, an input without a
+    connection, a name that does not exist) would be dropped silently: refused."""
+    fmus = dict(components)
+    fed = {(c.target_instance, c.target_variable) for c in connections}
+    for text in connect:
+        source, equals, target = text.partition("=")
+        instance, dot, variable = target.strip().partition(".")
+        if equals and dot:
+            fed.add((instance, variable))
+    for text in unconnected:
+        instance, variable = split_instance_variable(text.strip())
+        if instance not in fmus:
+            hint = did_you_mean(instance, list(fmus))
+            raise MasterError(f"--unconnected {text}: there is no instance {instance!r} in {system}{hint}")
+        declared = {v.name: v for v in read_fmu_description(fmus[instance]).modelVariables}
+        found = declared.get(variable)
+        if found is None:
+            hint = did_you_mean(variable, list(declared))
+            raise MasterError(f"--unconnected {text}: {Path(fmus[instance]).name} has no variable {variable!r}{hint}")
+        if found.causality != "input":
+            article = "an" if found.causality[0] in "aeiou" else "a"
+            raise MasterError(f"--unconnected {text}: {instance}.{variable} is {article} {found.causality}, not an"
+                              " input (only an input's connection can be dropped)")
+        if (instance, variable) not in fed:
+            raise MasterError(f"--unconnected {text}: no connection feeds {instance}.{variable} (it is unconnected"
+                              " already)")
 
 
 def _first_given(*candidates: float | None, what: str) -> float:

@@ -34,6 +34,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from .archives import MAX_FMU_BYTES, check_member_name, extract_checked, read_member
+from .literals import parse_real
 from .master import Connection, MasterError
 
 __all__ = [
@@ -355,8 +356,8 @@ def _experiment(root: ET.Element, path: Path) -> tuple[float | None, float, floa
         if text is None:
             return None
         try:
-            value = float(text)
-        except ValueError:
+            value = parse_real(text, f"{path}: {attribute}")
+        except MasterError:
             value = math.nan
         if not math.isfinite(value):
             raise SspError(f"{path}: {attribute}={text!r} is not a finite number")

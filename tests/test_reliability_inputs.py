@@ -179,7 +179,9 @@ def test_integers_outside_32_bits_are_refused(system_file, tmp_path, capsys, val
 def test_integer_parsing_is_exact_at_the_limits():
     assert parse_value("Integer", "2147483647", "x") == 2**31 - 1
     assert parse_value("Integer", -(2**31), "x") == -(2**31)
-    assert parse_value("Integer", " 7 ", "x") == 7 and parse_value("Integer", 3.0, "x") == 3
+    assert parse_value("Integer", " 7 ", "x") == 7 and parse_value("Integer", 3, "x") == 3
+    with pytest.raises(MasterError, match="not an Integer"):  # an Integer is an integer literal (docs/usage.md)
+        parse_value("Integer", 3.0, "x")
     with pytest.raises(MasterError, match="outside the 32-bit"):
         parse_value("Integer", 2**63, "x")
 

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from .. import __version__, collection
+from ..literals import integer_option, real_option
 from ..protocol import ALGORITHMS, MasterError, OutputFailed, StepFailed
 from .constants import DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME
 
@@ -53,8 +54,10 @@ def _add_run(sub) -> None:
                        description="Co-simulate an SSP system and stream the results to a CSV file.",
                        epilog=RUN_EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--system", type=Path, help="SSP file, or 'native' for the all-native ToraClosedLoopNative.ssp (default: ToraClosedLoop.ssp; both built on first use in the user cache)")
-    p.add_argument("--stop-time", type=float, default=None, help="stop time in s (default: the SSP's, else 30)")
-    p.add_argument("--step-size", type=float, default=None, help="communication step in s (default: the SSP's, else 0.001)")
+    p.add_argument("--stop-time", type=real_option("--stop-time"), default=None,
+                   help="stop time in s (default: the SSP's, else 30)")
+    p.add_argument("--step-size", type=real_option("--step-size"), default=None,
+                   help="communication step in s (default: the SSP's, else 0.001)")
     p.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel", help="coupling (default: gauss-seidel)")
     p.add_argument(
         "--set",
@@ -82,7 +85,7 @@ def _add_run(sub) -> None:
         help="leave an input unconnected (it keeps its start value), e.g. controller.ddq1 (repeatable)",
     )
     p.add_argument("--output", type=Path, default=Path("results/run.csv"), help="result CSV (default: results/run.csv)")
-    p.add_argument("--output-interval", type=float, default=None,
+    p.add_argument("--output-interval", type=real_option("--output-interval"), default=None,
                    help="write a row every this many seconds (a whole number of steps; default: every step)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     p.set_defaults(handler=_run)
@@ -109,7 +112,7 @@ def _assignments(args) -> dict[str, str]:
 def _add_reproduce(sub) -> None:
     p = sub.add_parser("reproduce", help="the paper's experiment: non-adaptive vs adaptive, figures and metrics")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results/)")
-    p.add_argument("--stop-time", type=float, default=None,
+    p.add_argument("--stop-time", type=real_option("--stop-time"), default=None,
                    help=f"stop time in s (default: {DEFAULT_STOP_TIME:g}; for the stability map: its own, shorter)")
     p.add_argument("--system", type=Path, help="SSP file, or 'native' for the all-native ToraClosedLoopNative.ssp (default: ToraClosedLoop.ssp; both built on first use in the user cache)")
     p.add_argument("--set", dest="assignments", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
@@ -117,12 +120,14 @@ def _add_reproduce(sub) -> None:
     p.add_argument("--scenario", help="run only this scenario (default: all; see docs/design.md section 5)")
     p.add_argument("--stability-map", action="store_true",
                    help="instead: the stability map, a grid of Ac x model-error factor run on Dask")
-    p.add_argument("--map-axis", type=int, default=2, help="axis whose Ac the map varies (default: 2)")
+    p.add_argument("--map-axis", type=integer_option("--map-axis"), default=2,
+                   help="axis whose Ac the map varies (default: 2)")
     p.add_argument("--map-gains", default=None, metavar="START:STOP:COUNT",
                    help="Ac values of the map (negative: write --map-gains=-3:-0.5:6)")
     p.add_argument("--map-factors", default=None, metavar="START:STOP:COUNT",
                    help="model-error factors of the map (approximate = factor x exact parameters)")
-    p.add_argument("--workers", type=int, default=None, help="Dask workers of the map (default: one per core)")
+    p.add_argument("--workers", type=integer_option("--workers"), default=None,
+                   help="Dask workers of the map (default: one per core)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     p.set_defaults(handler=_reproduce)
 
@@ -155,8 +160,8 @@ def _add_check(sub) -> None:
     p.add_argument("--scenario", help="committed scenario (default: from the result's qN columns)")
     p.add_argument("--mode", help="adaptive or non_adaptive (default: from the result's adaptivity_on)")
     p.add_argument("--instance", help="instance whose variables the reference names (default: from <Model>_ref.csv)")
-    p.add_argument("--atol", type=float, default=1e-6, help="strict absolute tolerance (default: 1e-6)")
-    p.add_argument("--rtol", type=float, default=0.0,
+    p.add_argument("--atol", type=real_option("--atol"), default=1e-6, help="strict absolute tolerance (default: 1e-6)")
+    p.add_argument("--rtol", type=real_option("--rtol"), default=0.0,
                    help="strict tolerance relative to each signal's max |reference| (default: 0)")
     p.add_argument("--overlap", action="store_true",
                    help="compare a shorter run on the part of the references it covers (a smoke check)")
@@ -293,7 +298,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
-    args = _parse(parser, argv)
+    try:
+        args = _parse(parser, argv)
+    except MasterError as error:  # a malformed number in an option (orchestrator.literals)
+        debug = argparse.Namespace(debug="--debug" in (sys.argv[1:] if argv is None else argv))
+        return _report(debug, EXIT_USAGE, f"error: {error}")
     if not getattr(args, "resumes_collection", False):  # the sweep resumes it before its cluster starts
         collection.resume()
     # The CLI shows the FMUs' messages through the FMI log itself (see fmus/support.py).

@@ -42,13 +42,10 @@ OUT_FOLDER = "stability_map"
 
 
 def _grid(text: str | None, default: str, option: str) -> list[float]:
+    from ..literals import parse_real
     from .sweep.spec import parse_values
 
-    values = parse_values(text or default, option)
-    try:
-        return [float(v) for v in values]
-    except ValueError:
-        raise MasterError(f"{option} {text!r}: expected numbers") from None
+    return [parse_real(v, f"{option} {text}") for v in parse_values(text or default, option)]
 
 
 def map_point(task: Mapping[str, object]) -> dict:

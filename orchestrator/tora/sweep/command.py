@@ -6,6 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
+from ...literals import integer_option, real_option
 from ...protocol import ALGORITHMS
 from ...session import parse_assignment
 from .heatmap import label
@@ -58,8 +59,9 @@ def add_subcommand(sub) -> None:
     p.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:COUNT|NAME=V1,V2,...",
                    help="grid axis: COUNT evenly spaced values, ends included, or a comma list (repeat for a "
                         "full factorial)")
-    p.add_argument("--samples", type=int, default=None, metavar="N", help="number of random points")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random points (default: 0)")
+    p.add_argument("--samples", type=integer_option("--samples"), default=None, metavar="N",
+                   help="number of random points")
+    p.add_argument("--seed", type=integer_option("--seed"), default=0, help="seed of the random points (default: 0)")
     p.add_argument("--uniform", action="append", default=[], metavar="NAME=LOW:HIGH",
                    help="draw the value uniformly in [LOW, HIGH] (repeatable; needs --samples)")
     p.add_argument("--factor", action="append", default=[], metavar="NAME=LOW:HIGH",
@@ -69,16 +71,17 @@ def add_subcommand(sub) -> None:
                    help="fix a parameter for all runs (repeatable)")
     p.add_argument("--modes", default=None, metavar="adaptive,non_adaptive",
                    help="run every point in these modes (controller.adaptive true/false; default: no override)")
-    p.add_argument("--stop-time", type=float, default=None, help="stop time in s (default: the SSP's, else 30)")
-    p.add_argument("--step-size", type=float, default=None,
+    p.add_argument("--stop-time", type=real_option("--stop-time"), default=None,
+                   help="stop time in s (default: the SSP's, else 30)")
+    p.add_argument("--step-size", type=real_option("--step-size"), default=None,
                    help="communication step in s (default: the SSP's, else 0.001)")
     p.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel", help="coupling (default: gauss-seidel)")
     p.add_argument("--parameter-set", help="apply a named parameter set of the SSP to every run")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=integer_option("--workers"), default=None,
                    help="local worker processes, one thread each (default: one per core)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="use this Dask scheduler instead of a local cluster")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: results/sweep/)")
-    p.add_argument("--timeout", type=float, default=DEFAULT_RUN_TIMEOUT, metavar="SECONDS",
+    p.add_argument("--timeout", type=real_option("--timeout"), default=DEFAULT_RUN_TIMEOUT, metavar="SECONDS",
                    help=f"a run still executing after this long is a 'failed: timeout' row and its worker is "
                         f"restarted (default: {DEFAULT_RUN_TIMEOUT:g})")
     p.add_argument("--metric", default=DEFAULT_METRIC,

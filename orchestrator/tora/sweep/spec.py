@@ -10,6 +10,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from ...literals import parse_integer, parse_real
 from ...protocol import MasterError
 from ..constants import AXES, MODES
 
@@ -124,9 +125,9 @@ def split_assignment(text: str, option: str) -> tuple[str, str]:
 
 def _number(text: str, what: str) -> float:
     try:
-        value = float(text)
-    except ValueError:
-        raise SweepError(f"{what}: {text!r} is not a number") from None
+        value = parse_real(text, what)
+    except MasterError as error:
+        raise SweepError(str(error)) from None
     if not math.isfinite(value):
         raise SweepError(f"{what}: {text!r} is not a finite number")
     return value
@@ -143,8 +144,8 @@ def parse_values(text: str, label: str | None = None) -> list[object]:
             raise SweepError(f"{label}: expected START:STOP:COUNT")
         start, stop = _number(parts[0], label), _number(parts[1], label)
         try:
-            count = int(parts[2])
-        except ValueError:
+            count = parse_integer(parts[2], label)
+        except MasterError:
             raise SweepError(f"{label}: COUNT {parts[2]!r} is not a whole number") from None
         if count < 1:
             raise SweepError(f"{label}: COUNT must be at least 1")
