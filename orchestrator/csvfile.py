@@ -15,8 +15,9 @@ write is then the end of a line, whatever the batch size.
 What is left: a line longer than a page (a system with thousands of columns) must
 cross a boundary, and a copy that faults half-way (the kernel evicting the freshly
 written source buffer under extreme memory pressure) can end a write inside a page.
-For these the readers (:func:`read_complete_lines`, used by ``check``) refuse a file
-whose last line has no newline instead of using it.
+For these the readers (:mod:`orchestrator.csvreader`, which ``check`` streams results
+with, and :func:`read_complete_lines`) refuse a file whose last line has no newline
+instead of using it.
 
 Other faults of the file (disk full, an I/O error) end the run with
 :class:`~orchestrator.protocol.OutputFailed`; the file is cut back to its last

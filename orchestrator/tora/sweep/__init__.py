@@ -17,7 +17,9 @@ back to the client, never the DataFrame.
   ``--modes adaptive,non_adaptive`` runs every point once per mode
   (``controller.adaptive`` true/false).  Values are typed by the FMU variable
   (Real, Integer, Boolean, String) before anything runs, so ``2`` and ``2.0`` are the
-  same run and an unknown name or a malformed value is a usage error, not a failed run.
+  same run of a Real (an Integer is an integer literal: ``2.0`` is refused, see
+  :mod:`orchestrator.literals`) and an unknown name or a malformed value is a usage
+  error, not a failed run.
 * **Key.** A run is identified by the first 16 hex digits of the SHA-256 of the
   canonical JSON of its typed parameter values (sorted by name, fixed ones included),
   its mode, stop time, step size, algorithm and parameter set.
