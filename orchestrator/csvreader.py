@@ -108,6 +108,8 @@ def _complete_lines(path: Path) -> Iterator[tuple[int, bytes]]:
             yield line, data[:cut]
             line += data.count(b"\n", 0, cut)
             partial = data[cut:]
+        if partial and line == 1:
+            raise MasterError(f"{path}: no complete line (no row; the header, if it is one, has no line end)")
         if partial:
             raise MasterError(f"{path}: line {line} is incomplete (the file ends inside a row: a run killed while "
                               "writing?)")

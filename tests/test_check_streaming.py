@@ -111,6 +111,7 @@ def _zipped(data: bytes) -> bytes:
     ("latin-1", lambda data: data[:5000] + "é".encode("latin-1") + data[5000:],
      "a binary file, not a CSV (line "),
     ("header only", lambda data: data.partition(b"\n")[0] + b"\n", "a header without rows"),
+    ("header without end", lambda data: data.partition(b"\n")[0], "no complete line (no row; the header"),
     ("empty", lambda data: b"", "the file is empty (no header, no rows)"),
     ("no time", lambda data: b'"t","x"\n0.0,1.0\n', "not a result file (the first column must be 'time', it is 't')"),
     ("twice", lambda data: b'"time","x","x"\n0.0,1.0,2.0\n', "the header names column 'x' twice"),
@@ -119,7 +120,8 @@ def _zipped(data: bytes) -> bytes:
 ])
 def test_a_file_that_is_no_result_is_named_in_one_line(tmp_path, capsys, kind, pack, message):
     bad = tmp_path / f"{kind}.csv"
-    bad.write_bytes(pack(CLOSED_LOOP_REFERENCE.read_bytes()))
+    head = b"".join(CLOSED_LOOP_REFERENCE.read_bytes().splitlines(keepends=True)[:200])  # small: quick to pack
+    bad.write_bytes(pack(head))
     for arguments in ([str(bad), *SET_OPTIONS], [str(CLOSED_LOOP_REFERENCE), "--reference", str(bad)]):
         code, _, err = _cli(["check", *arguments], capsys)
         assert code == 2 and f"{bad}: {message}" in err and len(err.splitlines()) == 1, err
