@@ -106,6 +106,94 @@ def test_reproduce_and_its_worker_processes_leave_nothing_in_the_temporary_folde
     assert [p.name for p in scratch.iterdir()] == []
 
 
+# -- stop signals at start-up (issue 24, item 4) -----------------------------------------------------
+
+STOP_SIGNALS = [signal.SIGTERM, signal.SIGHUP, signal.SIGINT]
+CONSOLE_SCRIPT = Path(sys.executable).parent / "tora-cosim"
+
+#: Calls the installed console script's entry point as the script does and reports the
+#: modules imported between the script's first line and the handler for signal argv[1]
+#: (``signal.signal`` goes through ``_signal.signal``).
+HANDLER_PROBE = """
+import _signal, importlib.metadata, os, sys
+module, _, attribute = importlib.metadata.entry_points(group="console_scripts")["tora-cosim"].value.partition(":")
+wanted, before, install = int(sys.argv[1]), set(sys.modules), _signal.signal
+def recording(number, handler):
+    if number == wanted:
+        os.write(1, " ".join(sorted(set(sys.modules) - before)).encode() + b"\\n")
+        os._exit(0)
+    return install(number, handler)
+_signal.signal = recording
+sys.argv = ["tora-cosim", "check", "no-such-result.csv"]
+getattr(__import__(module, fromlist=[attribute]), attribute)()
+"""
+
+
+@pytest.mark.parametrize("signal_number", STOP_SIGNALS, ids=lambda number: signal.Signals(number).name)
+def test_the_console_script_handles_stop_signals_before_importing_anything_heavy(signal_number):
+    """Before the fix the handlers came after argparse, logging and the master's modules
+    (~150 ms: SIGTERM 143 without a message, Ctrl-C a traceback); SIGINT kept Python's."""
+    completed = subprocess.run([sys.executable, "-c", HANDLER_PROBE, str(int(signal_number))], capture_output=True,
+                               text=True, timeout=60)
+    assert completed.returncode == 0 and completed.stdout, f"no handler for {signal_number!r}: {completed.stderr}"
+    assert set(completed.stdout.split()) <= {"orchestrator", "orchestrator.tora", "orchestrator.tora.entry"}
+
+
+def _numpy_like(step=None):
+    """A stand-in for numpy's import: a stop signal arrives in its C code, which turns
+    the KeyboardInterrupt into an ImportError."""
+    def interrupted(*args):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)  # the handler runs here
+        except KeyboardInterrupt as error:
+            raise ImportError('PyCapsule_Import could not import module "datetime"') from error
+        raise AssertionError("no KeyboardInterrupt")
+    return interrupted
+
+
+@pytest.mark.parametrize("where", ["parser", "command"])
+def test_a_stop_signal_that_an_import_turns_into_another_error_is_still_an_interruption(where, monkeypatch, capsys):
+    """Seen before the fix: 60 lines of numpy's ImportError and exit 1 for a SIGTERM while
+    the sweep's parser imported numpy."""
+    import orchestrator.tora.cli as cli
+
+    if where == "parser":
+        monkeypatch.setattr(cli, "COMMANDS", [*cli.COMMANDS, _numpy_like()])
+    else:
+        monkeypatch.setattr(cli, "_check", _numpy_like())
+    code, _, err = _cli(["check", "no-such-result.csv"], capsys)
+    assert code == 130 and err.startswith("tora-cosim: interrupted (stopped by signal SIGTERM)"), err
+    assert len(err.splitlines()) == 1
+
+
+def _catches(pid: int, number: int) -> bool:
+    """Whether the process has a handler for the signal (its SigCgt mask in /proc)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (number - 1) & 1)
+    return False
+
+
+@pytest.mark.parametrize("signal_number", STOP_SIGNALS, ids=lambda number: signal.Signals(number).name)
+def test_a_stop_signal_in_the_first_moments_exits_130_with_one_line(system_file, tmp_path, signal_number):
+    """From the moment the console script's entry has its handlers (SIGTERM caught: Python
+    itself never catches it), through the imports, parsing and the run's start."""
+    for delay in (0, 0.005, 0.02, 0.05, 0.1, 0.2):
+        process = subprocess.Popen([sys.executable, str(CONSOLE_SCRIPT), "run", "--system", str(system_file),
+                                    "--stop-time", "30", "--no-progress", "--output", str(tmp_path / "r.csv")],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 30
+        while not _catches(process.pid, signal.SIGTERM) and time.monotonic() < deadline:
+            time.sleep(0.0005)
+        time.sleep(delay)
+        process.send_signal(signal_number)
+        sent = time.monotonic()
+        _, err = process.communicate(timeout=60)
+        assert process.returncode == 130 and time.monotonic() - sent < 2, (delay, process.returncode, err)
+        assert err.startswith("tora-cosim: interrupted") and len(err.splitlines()) == 1, (delay, err)
+
+
 def test_an_unwritable_out_folder_is_one_line(system_file, tmp_path, capsys):
     (tmp_path / "file").write_text("x")
     code, _, err = _cli(["build", "--out", str(tmp_path / "file" / "sub")], capsys)

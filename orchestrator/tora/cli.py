@@ -17,6 +17,7 @@ from typing import Callable, Sequence
 
 from .. import __version__, collection
 from ..protocol import ALGORITHMS, MasterError, OutputFailed, StepFailed
+from ..stopping import STOP_SIGNALS_RECEIVED
 from .constants import DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME
 
 __all__ = ["main"]
@@ -272,12 +273,16 @@ def _subparsers(parser: argparse.ArgumentParser) -> dict:
 
 
 def _interrupt(number, frame) -> None:
+    STOP_SIGNALS_RECEIVED.append(number)
     raise KeyboardInterrupt(f"stopped by signal {signal.Signals(number).name}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The command; SIGTERM and SIGHUP stop it like Ctrl-C from the first moment on."""
-    previous = {number: signal.signal(number, _interrupt) for number in STOP_SIGNALS}
+    """The command; SIGINT, SIGTERM and SIGHUP stop it with a KeyboardInterrupt that the
+    work cleans up after.  The console script (:mod:`.entry`) handles them before this
+    module is imported and again after this returns."""
+    STOP_SIGNALS_RECEIVED.clear()
+    previous = {number: signal.signal(number, _interrupt) for number in (signal.SIGINT, *STOP_SIGNALS)}
     collection.defer()  # while the command imports what it needs (see orchestrator.collection)
     try:
         return _main(argv)
@@ -285,10 +290,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         reason = f" ({interruption})" if str(interruption) else ""
         print(f"tora-cosim: interrupted{reason}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception:  # e.g. numpy's import, which turns a KeyboardInterrupt into an ImportError
+        if not STOP_SIGNALS_RECEIVED:
+            raise
+        print(f"tora-cosim: interrupted ({_stopped_by()})", file=sys.stderr)
+        return EXIT_INTERRUPTED
     finally:
         collection.resume(freeze=False)
         for number, handler in previous.items():
             signal.signal(number, handler)
+
+
+def _stopped_by() -> str:
+    return f"stopped by signal {signal.Signals(STOP_SIGNALS_RECEIVED[0]).name}"
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -305,20 +319,32 @@ def _main(argv: Sequence[str] | None) -> int:
     )
     try:
         return args.handler(args)
-    except (MasterError, _build_error()) as error:  # evaluated only when something was raised
-        return _report(args, EXIT_USAGE, f"error: {error}")
-    except StepFailed as error:
-        return _report(args, EXIT_FAILED, f"run failed: {error}; rows up to the failure are kept")
-    except OutputFailed as error:
-        return _report(args, EXIT_FAILED, f"cannot write the results: {error}")
     except KeyboardInterrupt as interruption:
-        reason = f" ({interruption})" if str(interruption) else ""
-        return _report(args, EXIT_INTERRUPTED, f"interrupted{reason}; rows up to the interruption are kept")
-    except OSError as error:  # a file or folder the user named: unwritable, missing, full
+        return _interrupted(args, str(interruption))
+    except Exception as error:
+        if STOP_SIGNALS_RECEIVED:  # a KeyboardInterrupt that surfaced as another error (an import, an FMU)
+            return _interrupted(args, _stopped_by())
+        return _failed(args, error)
+
+
+def _interrupted(args, reason: str) -> int:
+    return _report(args, EXIT_INTERRUPTED,
+                   f"interrupted{f' ({reason})' if reason else ''}; rows up to the interruption are kept")
+
+
+def _failed(args, error: Exception) -> int:
+    """The one line (and exit code) for what the command raised."""
+    if isinstance(error, (MasterError, _build_error())):
+        return _report(args, EXIT_USAGE, f"error: {error}")
+    if isinstance(error, StepFailed):
+        return _report(args, EXIT_FAILED, f"run failed: {error}; rows up to the failure are kept")
+    if isinstance(error, OutputFailed):
+        return _report(args, EXIT_FAILED, f"cannot write the results: {error}")
+    if isinstance(error, OSError):  # a file or folder the user named: unwritable, missing, full
         where = f"{error.filename}: " if error.filename else ""
         return _report(args, EXIT_USAGE, f"error: {where}{error.strerror or error}")
-    except Exception as error:  # a defect: still one line, the traceback with --debug
-        return _report(args, EXIT_FAILED, f"internal error: {type(error).__name__}: {error} (--debug shows where)")
+    # a defect: still one line, the traceback with --debug
+    return _report(args, EXIT_FAILED, f"internal error: {type(error).__name__}: {error} (--debug shows where)")
 
 
 def _build_error() -> type[Exception]:

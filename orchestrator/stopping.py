@@ -1,0 +1,46 @@
+"""Stop signals between runs: what a command has received, and handlers that stop at once.
+
+The handlers that stop a run between two steps are :class:`orchestrator.observers.StopOnSignal`
+(an observer); this module has what needs no numpy, so the command line can import it
+while it starts.
+"""
+
+from __future__ import annotations
+
+import signal
+
+__all__ = ["STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "StopAtOnce"]
+
+#: Ctrl-C, SIGTERM and SIGHUP: each stops a command cleanly (exit 130 on the command line).
+STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()))
+
+#: The stop signals this process received while a handler of StopOnSignal, StopAtOnce or
+#: the command line was in place, in order.  A KeyboardInterrupt raised inside a C
+#: extension's import (numpy's) or an FMU can surface as another error; a command that
+#: finds a signal here reports an interruption instead.
+STOP_SIGNALS_RECEIVED: list[int] = []
+
+
+class StopAtOnce:
+    """Between runs (reading results, computing metrics, drawing figures) a stop signal
+    raises KeyboardInterrupt at once (``with``), whoever handled it before: no FMU code
+    runs there that could take the exception for fmi2Fatal, and a flag would only be
+    looked at when a next run steps.  The handlers before are restored after."""
+
+    def __init__(self) -> None:
+        self._previous: dict = {}
+
+    def __enter__(self) -> "StopAtOnce":
+        for number in STOP_SIGNALS:
+            self._previous[number] = signal.signal(number, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+        self._previous.clear()
+
+    @staticmethod
+    def _handle(number, frame) -> None:
+        STOP_SIGNALS_RECEIVED.append(number)
+        raise KeyboardInterrupt(f"stopped by signal {signal.Signals(number).name}")
