@@ -16,8 +16,9 @@ from typing import IO, Sequence
 import numpy as np
 
 from .csvfile import CsvWriter
+from .stopping import STOP_SIGNALS, STOP_SIGNALS_RECEIVED, StopAtOnce
 
-__all__ = ["CsvWriter", "MultiProgress", "ProgressBar", "Recorder", "StepCounter", "StopOnSignal"]
+__all__ = ["CsvWriter", "MultiProgress", "ProgressBar", "Recorder", "StepCounter", "StopAtOnce", "StopOnSignal"]
 
 
 class Recorder:
@@ -198,7 +199,7 @@ class StopOnSignal:
 
     wants_values = False  # the master may skip outputs nobody reads
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()))
+    SIGNALS = STOP_SIGNALS
 
     def __init__(self) -> None:
         self.received: int | None = None
@@ -215,6 +216,7 @@ class StopOnSignal:
         self._previous.clear()
 
     def _handle(self, number, frame) -> None:
+        STOP_SIGNALS_RECEIVED.append(number)
         if self.received is not None:
             signal.signal(signal.SIGINT, signal.default_int_handler)
             raise KeyboardInterrupt
@@ -229,3 +231,8 @@ class StopOnSignal:
 
     def finished(self, error: BaseException | None) -> None:
         pass
+
+    def raise_if_received(self) -> None:
+        """KeyboardInterrupt if a signal came after the last step (nothing checked it)."""
+        if self.received is not None:
+            raise KeyboardInterrupt(f"stopped by signal {signal.Signals(self.received).name}")

@@ -102,11 +102,12 @@ def test_reproduce_and_its_worker_processes_leave_nothing_in_the_temporary_folde
                                 str(tmp_path / "out"), "--no-progress"],
                                capture_output=True, text=True, timeout=300, env=os.environ | {"TMPDIR": str(scratch)})
     assert completed.returncode == 0, completed.stderr
-    assert list((tmp_path / "out").rglob("metrics.json"))
+    assert list((tmp_path / "out").rglob("metrics.json")) and (tmp_path / "out" / "summary.md").exists()
+    assert not (tmp_path / "out" / "INCOMPLETE").exists()  # a finished reproduce removes its marker
     assert [p.name for p in scratch.iterdir()] == []
 
 
-# -- stop signals at start-up (issue 24, item 4) -----------------------------------------------------
+# -- stop signals at start-up and in reproduce's report phases (issue 24, items 3 and 4) -------------
 
 STOP_SIGNALS = [signal.SIGTERM, signal.SIGHUP, signal.SIGINT]
 CONSOLE_SCRIPT = Path(sys.executable).parent / "tora-cosim"
@@ -192,6 +193,79 @@ def test_a_stop_signal_in_the_first_moments_exits_130_with_one_line(system_file,
         _, err = process.communicate(timeout=60)
         assert process.returncode == 130 and time.monotonic() - sent < 2, (delay, process.returncode, err)
         assert err.startswith("tora-cosim: interrupted") and len(err.splitlines()) == 1, (delay, err)
+
+
+def _reproduce(system_file, out: Path, scratch: Path, stop_time: str = "1", **popen) -> subprocess.Popen:
+    return subprocess.Popen([*CLI, "reproduce", "--system", str(system_file), "--stop-time", stop_time, "--scenario",
+                             "independent", "--out", str(out), "--no-progress"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=os.environ | {"TMPDIR": str(scratch)}, **popen)
+
+
+def _wait_for(process: subprocess.Popen, reached, what: str) -> None:
+    deadline = time.monotonic() + 240
+    while not reached():
+        assert process.poll() is None and time.monotonic() < deadline, f"reproduce ended before {what}"
+        time.sleep(0.01)
+
+
+def _stopped_incomplete(process: subprocess.Popen, out: Path, send) -> str:
+    """Send the signal; assert exit 130 within 2 s, one line, and the folder marked incomplete."""
+    send()
+    sent = time.monotonic()
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and time.monotonic() - sent < 2, (process.returncode, time.monotonic() - sent, err)
+    assert err.startswith("tora-cosim: interrupted") and len(err.splitlines()) == 1 and "incomplete" in err, err
+    assert "interrupted" in (out / "INCOMPLETE").read_text()
+    assert not (out / "summary.md").exists() and not list(out.rglob("metrics.json"))
+    return err
+
+
+@pytest.mark.parametrize("phase,signal_number,to_group", [
+    ("comparison", signal.SIGTERM, False),  # the compromise controller's runs, in the parent process
+    ("figures", signal.SIGHUP, False),  # drawn in worker processes the signal does not reach
+    ("figures", signal.SIGINT, True),  # Ctrl-C: the whole process group
+], ids=["comparison-SIGTERM", "figures-SIGHUP", "figures-Ctrl-C"])
+def test_a_stop_signal_in_reproduces_report_phases_stops_it_within_2_s(system_file, tmp_path, phase, signal_number,
+                                                                        to_group):
+    """Before the fix the signal was answered 4-28 s later, with exit 0 and a complete summary.md."""
+    out, scratch = tmp_path / "out", tmp_path / "scratch"
+    scratch.mkdir()
+    process = _reproduce(system_file, out, scratch, start_new_session=to_group)
+    folder = out / "independent"
+    reached = {"comparison": lambda: (folder / "comparison" / "compromise_non_adaptive.csv").exists(),
+               "figures": lambda: any(folder.glob("fig*.pdf"))}[phase]
+    _wait_for(process, reached, f"the {phase}")
+    send = (lambda: os.killpg(process.pid, signal_number)) if to_group else (lambda: process.send_signal(signal_number))
+    _stopped_incomplete(process, out, send)
+    assert list(scratch.iterdir()) == []
+
+
+def test_a_rerun_into_a_complete_folder_leaves_no_old_summary_beside_new_partial_runs(system_file, tmp_path):
+    """A complete folder's report products (names as a finished reproduce writes them) and
+    old runs; the rerun is stopped while its co-simulations write the new CSVs."""
+    out, scratch = tmp_path / "out", tmp_path / "scratch"
+    folder = out / "independent"
+    (folder / "comparison").mkdir(parents=True)
+    scratch.mkdir()
+    old = b"old run\n"
+    for name in ("summary.md", "independent/metrics.json", "independent/fig03_tracking_of_q1.png",
+                 "independent/fig03_tracking_of_q1.pdf", "independent/fig15_contraction_per_slot.png",
+                 "independent/non_adaptive.csv", "independent/adaptive.csv", "independent/comparison/comparison.json",
+                 "independent/comparison/comparison.md", "independent/comparison/comparison_errors.png",
+                 "independent/comparison/compromise_ssgfpt.csv"):
+        (out / name).write_bytes(old)
+    process = _reproduce(system_file, out, scratch, stop_time="3")
+
+    def new_rows() -> bool:
+        runs = [folder / "non_adaptive.csv", folder / "adaptive.csv"]
+        return any(path.exists() and path.stat().st_size > 100 and not path.read_bytes().startswith(old)
+                   for path in runs)
+
+    _wait_for(process, new_rows, "its runs")
+    _stopped_incomplete(process, out, lambda: process.send_signal(signal.SIGTERM))
+    left = [path.relative_to(out).as_posix() for path in out.rglob("*") if path.is_file()]
+    assert not [name for name in left if name.endswith((".png", ".pdf", ".json", ".md"))], left
+    assert not [path for path in out.rglob("*.csv") if path.read_bytes().startswith(old)], left
 
 
 def test_an_unwritable_out_folder_is_one_line(system_file, tmp_path, capsys):

@@ -18,6 +18,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from ..observers import StopOnSignal
 from ..protocol import MasterError
 from .api import default_system, simulate
 from .constants import AXES, DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME, MODE_PARAMETER, UNITS
@@ -107,16 +108,19 @@ def compare(
             tables[variant.key] = cycle_table(pd.read_csv(existing_runs[variant.key]))
             continue
         output = out_dir / f"{variant.key}.csv"
-        simulate(
-            system,
-            stop_time=stop_time,
-            parameters={**settings, MODE_PARAMETER: variant.adaptive},
-            replace={"controller": compromise} if variant.compromise else None,
-            output=output,
-            record=False,
-            progress=progress,
-            progress_label=f"{variant.label:>27} ",
-        )
+        with StopOnSignal() as guard:  # a stop signal ends the run between two steps, never inside an FMU
+            simulate(
+                system,
+                stop_time=stop_time,
+                parameters={**settings, MODE_PARAMETER: variant.adaptive},
+                replace={"controller": compromise} if variant.compromise else None,
+                output=output,
+                record=False,
+                progress=progress,
+                progress_label=f"{variant.label:>27} ",
+                observers=[guard],
+            )
+        guard.raise_if_received()
         tables[variant.key] = cycle_table(pd.read_csv(output))
     result = comparison_metrics(tables)
     result["claim"] = comparison_claim(result)

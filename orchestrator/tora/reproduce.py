@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import time as clock
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +24,7 @@ import pandas as pd
 
 from ..observers import StopOnSignal
 from ..protocol import steps_between
+from ..stopping import STOP_SIGNALS_RECEIVED, StopAtOnce
 from .api import simulate
 from .claims import claims
 from .comparison import compare, comparison_markdown
@@ -33,7 +35,8 @@ from .report import summary_markdown
 from .scenarios import Scenario, selected_scenarios
 from .system import resolve_system
 
-__all__ = ["REPORT_PARTS", "ScenarioRun", "reproduce", "reproduce_and_report", "scenario_metrics"]
+__all__ = ["INCOMPLETE", "REPORT_PARTS", "ScenarioRun", "mark_incomplete", "reproduce", "reproduce_and_report",
+           "scenario_metrics"]
 
 ALGORITHM = "gauss-seidel"
 
@@ -127,6 +130,26 @@ def reproduce(
     out_dir = Path(out_dir)
     system = resolve_system(system)
     chosen = selected_scenarios(scenario)
+    marker = mark_incomplete(out_dir, [case.name for case in chosen])
+    stage = ["running the co-simulations"]
+    try:
+        results = _reproduce(out_dir, stop_time, system, parameters, progress, observers, workers, chosen, stage)
+    except BaseException as error:
+        if STOP_SIGNALS_RECEIVED and not isinstance(error, KeyboardInterrupt):  # one that surfaced as another error
+            error = KeyboardInterrupt(f"stopped by signal {signal.Signals(STOP_SIGNALS_RECEIVED[0]).name}")
+        _note_end(marker, error, stage[0])
+        if isinstance(error, KeyboardInterrupt):
+            reason = f"{error}; " if str(error) else ""
+            raise KeyboardInterrupt(f"{reason}{out_dir}/ is incomplete, see {marker}") from None
+        raise
+    marker.unlink(missing_ok=True)
+    return results
+
+
+def _reproduce(out_dir: Path, stop_time: float, system: Path, parameters: Mapping[str, object] | None,
+               progress: bool, observers: Sequence, workers: int, chosen: list[Scenario],
+               stage: list[str]) -> dict[str, dict]:
+    """:func:`reproduce` once the folder is marked incomplete; ``stage[0]`` says what it does."""
     runs, settings = {}, {}
     for case in chosen:
         folder = out_dir / case.name
@@ -145,24 +168,90 @@ def reproduce(
             began = clock.perf_counter()
             simulate(**run, record=False, progress=progress, progress_label=f"{label:>28} ", observers=observers)
             wall_times[label] = clock.perf_counter() - began
-    results: dict[str, dict] = {}
-    scenario_runs = []
-    for case in chosen:
-        folder = out_dir / case.name
-        tables = {mode: cycle_table(pd.read_csv(folder / f"{mode}.csv")) for mode in MODES}
-        run = ScenarioRun(case, folder, system, stop_time, settings[case.name], tables,
-                          {mode: wall_times.get(f"{case.name}/{mode}") for mode in MODES})
-        for part in REPORT_PARTS:
-            part(run)
-        scenario_runs.append(run)
-    figures = _draw_figures([(run.out_dir, run.parameters) for run in scenario_runs], system, workers)
-    for run in scenario_runs:
-        run.metrics["figures"] = [str(p) for p in figures if p.parent == run.out_dir]
-        (run.out_dir / "metrics.json").write_text(json.dumps(run.metrics, indent=2) + "\n")
-        results[run.scenario.name] = run.metrics
-    sections = {run.scenario.name: run.sections for run in scenario_runs}
-    (out_dir / "summary.md").write_text(summary_markdown(results, sections))
+    # From here on no FMU steps but in the comparison's runs (which guard themselves):
+    # a stop signal ends the reading, the metrics and the figures at once.
+    with StopAtOnce():
+        for guard in observers:
+            if isinstance(guard, StopOnSignal):
+                guard.raise_if_received()  # came after the last step of the last run
+        results: dict[str, dict] = {}
+        scenario_runs = []
+        stage[0] = "computing the metrics and the comparison"
+        for case in chosen:
+            folder = out_dir / case.name
+            tables = {mode: cycle_table(pd.read_csv(folder / f"{mode}.csv")) for mode in MODES}
+            run = ScenarioRun(case, folder, system, stop_time, settings[case.name], tables,
+                              {mode: wall_times.get(f"{case.name}/{mode}") for mode in MODES})
+            for part in REPORT_PARTS:
+                part(run)
+            scenario_runs.append(run)
+        stage[0] = "drawing the figures"
+        figures = _draw_figures([(run.out_dir, run.parameters) for run in scenario_runs], system, workers)
+        stage[0] = "writing metrics.json and summary.md"
+        for run in scenario_runs:
+            run.metrics["figures"] = [str(p) for p in figures if p.parent == run.out_dir]
+            (run.out_dir / "metrics.json").write_text(json.dumps(run.metrics, indent=2) + "\n")
+            results[run.scenario.name] = run.metrics
+        sections = {run.scenario.name: run.sections for run in scenario_runs}
+        _write_whole(out_dir / "summary.md", summary_markdown(results, sections))
     return results
+
+
+#: The file that marks a results folder incomplete while (and after) a reproduce fails to finish it.
+INCOMPLETE = "INCOMPLETE"
+
+
+def mark_incomplete(out_dir: Path, scenarios: Sequence[str]) -> Path:
+    """Write out_dir/INCOMPLETE, then remove what an earlier reproduce left of these
+    scenarios (summary.md, metrics.json, the run CSVs, figures, the comparison), so the
+    folder never shows an old summary beside new partial runs.  Returns the marker,
+    which :func:`reproduce` removes once summary.md is written."""
+    from .figures import FIGURES
+    from .figures_extra import EXTRA_FIGURES
+    from .style import FORMATS
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    marker = out_dir / INCOMPLETE
+    started = clock.strftime("%Y-%m-%d %H:%M:%S")
+    _write_whole(marker, (
+        f"'tora-cosim reproduce' (process {os.getpid()}) started writing this folder at {started}.\n"
+        "Until this file is gone the folder is incomplete: summary.md is written last, and the CSVs,\n"
+        "metrics.json and figures here may be missing or partial. The reproduce removes this file when\n"
+        "it has finished; a line below says how it ended if it did not finish.\n"))
+    stale = [out_dir / "summary.md"]
+    for name in scenarios:
+        folder = out_dir / name
+        stale += [folder / "metrics.json", *(folder / f"{mode}.csv" for mode in MODES)]
+        stems = [stem for stem, _, _ in FIGURES] + list(EXTRA_FIGURES)
+        stale += [folder / f"{stem}.{extension}" for stem in stems for extension in FORMATS]
+        comparison = folder / "comparison"
+        stale += [path for path in comparison.glob("*") if path.suffix in (".csv", ".json", ".md", ".png")]
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return marker
+
+
+def _note_end(marker: Path, error: BaseException, stage: str) -> None:
+    """Say in the marker how the reproduce ended (best effort: the error itself matters more)."""
+    if isinstance(error, KeyboardInterrupt):
+        how = f"interrupted ({error})" if str(error) else "interrupted"
+    else:
+        how = f"failed ({type(error).__name__}: {error})"
+    try:
+        with marker.open("a") as stream:
+            stream.write(f"{clock.strftime('%Y-%m-%d %H:%M:%S')}: {how} while {stage}; no summary.md.\n")
+    except OSError:
+        pass
+
+
+def _write_whole(path: Path, text: str) -> None:
+    """Write ``path`` so that it is never seen half-written (a temporary file renamed)."""
+    partial = path.with_name(f".{path.name}.part")
+    try:
+        partial.write_text(text)
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
 
 
 def scenario_metrics(tables: Mapping[str, CycleTable], wall_times: Mapping[str, float | None]) -> dict:
@@ -222,7 +311,6 @@ def _run_in_workers(runs: dict, workers: int, progress: bool, observers: Sequenc
     steps.  A signal only the parent received (e.g. SIGTERM) stops the workers the
     same way.
     """
-    import signal
     from concurrent.futures import wait
 
     from ..observers import MultiProgress
@@ -267,9 +355,27 @@ def _draw_figures(folders: list[tuple[Path, dict]], system: Path, workers: int) 
         return draw_jobs(jobs)
     # Dealt round-robin: the shares take about as long as each other.
     shares = [jobs[i::workers] for i in range(workers)]
-    with _pool(workers) as pool:
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context(), initializer=_stop_by_default)
+    try:
         parts = list(pool.map(draw_jobs, shares))
+    except BaseException:  # e.g. a stop signal: the drawing workers end now, not after their share
+        for process in list(pool._processes.values()):
+            process.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     return [path for part in parts for path in part]
+
+
+def _stop_by_default() -> None:
+    """A drawing worker's start-up: SIGTERM and SIGHUP end it, Ctrl-C (sent to the whole
+    process group) is left to the parent, which ends the workers; the handlers forked
+    from the parent would raise KeyboardInterrupt here, a traceback from an idle worker."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for number in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(number, signal.SIG_DFL)
 
 
 def reproduce_and_report(
