@@ -237,7 +237,7 @@ def test_a_stop_signal_in_reproduces_report_phases_stops_it_within_2_s(system_fi
     _wait_for(process, reached, f"the {phase}")
     send = (lambda: os.killpg(process.pid, signal_number)) if to_group else (lambda: process.send_signal(signal_number))
     _stopped_incomplete(process, out, send)
-    assert list(scratch.iterdir()) == []
+    assert list(scratch.iterdir()) == [] and not list(out.rglob(".*.part"))  # no half-drawn figure either
 
 
 def test_a_rerun_into_a_complete_folder_leaves_no_old_summary_beside_new_partial_runs(system_file, tmp_path):

@@ -361,9 +361,15 @@ def _draw_figures(folders: list[tuple[Path, dict]], system: Path, workers: int) 
     try:
         parts = list(pool.map(draw_jobs, shares))
     except BaseException:  # e.g. a stop signal: the drawing workers end now, not after their share
-        for process in list(pool._processes.values()):
+        processes = list(pool._processes.values())
+        for process in processes:
             process.kill()
         pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.join(timeout=1)
+        for folder, _ in folders:  # what they were drawing (figures are renamed into place whole)
+            for partial in Path(folder).glob(".*.part"):
+                partial.unlink(missing_ok=True)
         raise
     pool.shutdown()
     return [path for part in parts for path in part]

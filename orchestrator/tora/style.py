@@ -4,6 +4,7 @@ data, PDF (vector) and PNG at PNG_DPI."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Sequence
 
@@ -138,14 +139,22 @@ def outside_legend(figure, axes: Sequence) -> None:
 
 
 def save(figure, path_stem: Path, formats: Sequence[str] = FORMATS) -> list[Path]:
-    """Write ``path_stem``.pdf and .png (or the ``formats`` given); returns the paths."""
+    """Write ``path_stem``.pdf and .png (or the ``formats`` given); returns the paths.
+
+    Each file is drawn into ``.NAME.part`` beside it and renamed, so an interrupted
+    drawing never leaves a figure that looks whole."""
     import matplotlib.pyplot as plt
 
     paths = []
     for extension in formats:
         path = Path(path_stem).with_suffix(f".{extension}")
         path.parent.mkdir(parents=True, exist_ok=True)
-        figure.savefig(path, dpi=PNG_DPI)
+        partial = path.with_name(f".{path.name}.part")
+        try:
+            figure.savefig(partial, dpi=PNG_DPI, format=extension)
+            os.replace(partial, path)
+        finally:
+            partial.unlink(missing_ok=True)
         paths.append(path)
     plt.close(figure)
     return paths
