@@ -268,6 +268,34 @@ def test_a_rerun_into_a_complete_folder_leaves_no_old_summary_beside_new_partial
     assert not [path for path in out.rglob("*.csv") if path.read_bytes().startswith(old)], left
 
 
+def test_an_interrupted_stability_map_leaves_no_old_map_beside_the_marker(system_file, tmp_path, monkeypatch):
+    """The map's folder follows the same rule as reproduce's: old CSV and figures removed
+    before the runs, INCOMPLETE left by an interruption (here while its Dask runs go)."""
+    import orchestrator.tora.sweep.cluster as cluster_module
+    from orchestrator.tora.stability import stability_map
+
+    class Interrupted:
+        def __init__(self, *args):
+            self.client = self
+
+        def map(self, *args, **kwargs):
+            raise KeyboardInterrupt("stopped by signal SIGTERM")
+
+        def close(self):
+            pass
+
+    folder = tmp_path / "stability_map"
+    folder.mkdir()
+    for name in ("stability_map.csv", "stability_map.png", "stability_map.pdf"):
+        (folder / name).write_text("an earlier map")
+    monkeypatch.setattr(cluster_module, "Cluster", Interrupted)
+    with pytest.raises(KeyboardInterrupt, match="incomplete"):
+        stability_map(tmp_path, system=system_file, gains="-3:-1:2", factors="1.25:1.75:2", stop_time=1.0)
+    assert [path.name for path in folder.iterdir()] == ["INCOMPLETE"]
+    assert "interrupted (stopped by signal SIGTERM) while running the map's co-simulations" in (
+        folder / "INCOMPLETE").read_text()
+
+
 def test_an_unwritable_out_folder_is_one_line(system_file, tmp_path, capsys):
     (tmp_path / "file").write_text("x")
     code, _, err = _cli(["build", "--out", str(tmp_path / "file" / "sub")], capsys)

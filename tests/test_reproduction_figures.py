@@ -130,6 +130,7 @@ def test_stability_map_marks_where_the_q2_loop_stops_converging(system_file, tmp
     assert completed.returncode == 0, completed.stderr
     assert "paper's point Ac = -2, factor 1.5" in completed.stdout
     folder = tmp_path / "stability_map"
+    assert not (folder / "INCOMPLETE").exists()  # removed once everything is written
     check_png(folder / "stability_map.png")
     check_pdf(folder / "stability_map.pdf")
     rows = pd.read_csv(folder / "stability_map.csv")

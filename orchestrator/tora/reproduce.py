@@ -24,19 +24,19 @@ import pandas as pd
 
 from ..observers import StopOnSignal
 from ..protocol import steps_between
-from ..stopping import STOP_SIGNALS_RECEIVED, StopAtOnce
+from ..stopping import StopAtOnce
 from .api import simulate
 from .claims import claims
 from .comparison import compare, comparison_markdown
 from .constants import AXES, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODE_PARAMETER, MODES
+from .incomplete import Stage, incomplete_until_done, write_whole
 from .metrics import CycleTable, axis_metrics, contraction_metrics, cycle_table, error_extremes, torque_metrics
 from .provenance import provenance, resolved_parameters
 from .report import summary_markdown
 from .scenarios import Scenario, selected_scenarios
 from .system import resolve_system
 
-__all__ = ["INCOMPLETE", "REPORT_PARTS", "ScenarioRun", "mark_incomplete", "reproduce", "reproduce_and_report",
-           "scenario_metrics"]
+__all__ = ["REPORT_PARTS", "ScenarioRun", "reproduce", "reproduce_and_report", "scenario_metrics", "stale_products"]
 
 ALGORITHM = "gauss-seidel"
 
@@ -130,26 +130,15 @@ def reproduce(
     out_dir = Path(out_dir)
     system = resolve_system(system)
     chosen = selected_scenarios(scenario)
-    marker = mark_incomplete(out_dir, [case.name for case in chosen])
-    stage = ["running the co-simulations"]
-    try:
-        results = _reproduce(out_dir, stop_time, system, parameters, progress, observers, workers, chosen, stage)
-    except BaseException as error:
-        if STOP_SIGNALS_RECEIVED and not isinstance(error, KeyboardInterrupt):  # one that surfaced as another error
-            error = KeyboardInterrupt(f"stopped by signal {signal.Signals(STOP_SIGNALS_RECEIVED[0]).name}")
-        _note_end(marker, error, stage[0])
-        if isinstance(error, KeyboardInterrupt):
-            reason = f"{error}; " if str(error) else ""
-            raise KeyboardInterrupt(f"{reason}{out_dir}/ is incomplete, see {marker}") from None
-        raise
-    marker.unlink(missing_ok=True)
-    return results
+    stale = stale_products(out_dir, [case.name for case in chosen])
+    with incomplete_until_done(out_dir, stale, "tora-cosim reproduce", "running the co-simulations") as stage:
+        return _reproduce(out_dir, stop_time, system, parameters, progress, observers, workers, chosen, stage)
 
 
 def _reproduce(out_dir: Path, stop_time: float, system: Path, parameters: Mapping[str, object] | None,
                progress: bool, observers: Sequence, workers: int, chosen: list[Scenario],
-               stage: list[str]) -> dict[str, dict]:
-    """:func:`reproduce` once the folder is marked incomplete; ``stage[0]`` says what it does."""
+               stage: Stage) -> dict[str, dict]:
+    """:func:`reproduce` once the folder is marked incomplete; ``stage`` says what it does."""
     runs, settings = {}, {}
     for case in chosen:
         folder = out_dir / case.name
@@ -176,7 +165,7 @@ def _reproduce(out_dir: Path, stop_time: float, system: Path, parameters: Mappin
                 guard.raise_if_received()  # came after the last step of the last run
         results: dict[str, dict] = {}
         scenario_runs = []
-        stage[0] = "computing the metrics and the comparison"
+        stage.doing = "computing the metrics and the comparison"
         for case in chosen:
             folder = out_dir / case.name
             tables = {mode: cycle_table(pd.read_csv(folder / f"{mode}.csv")) for mode in MODES}
@@ -185,73 +174,33 @@ def _reproduce(out_dir: Path, stop_time: float, system: Path, parameters: Mappin
             for part in REPORT_PARTS:
                 part(run)
             scenario_runs.append(run)
-        stage[0] = "drawing the figures"
+        stage.doing = "drawing the figures"
         figures = _draw_figures([(run.out_dir, run.parameters) for run in scenario_runs], system, workers)
-        stage[0] = "writing metrics.json and summary.md"
+        stage.doing = "writing metrics.json and summary.md"
         for run in scenario_runs:
             run.metrics["figures"] = [str(p) for p in figures if p.parent == run.out_dir]
             (run.out_dir / "metrics.json").write_text(json.dumps(run.metrics, indent=2) + "\n")
             results[run.scenario.name] = run.metrics
         sections = {run.scenario.name: run.sections for run in scenario_runs}
-        _write_whole(out_dir / "summary.md", summary_markdown(results, sections))
+        write_whole(out_dir / "summary.md", summary_markdown(results, sections))
     return results
 
 
-#: The file that marks a results folder incomplete while (and after) a reproduce fails to finish it.
-INCOMPLETE = "INCOMPLETE"
-
-
-def mark_incomplete(out_dir: Path, scenarios: Sequence[str]) -> Path:
-    """Write out_dir/INCOMPLETE, then remove what an earlier reproduce left of these
-    scenarios (summary.md, metrics.json, the run CSVs, figures, the comparison), so the
-    folder never shows an old summary beside new partial runs.  Returns the marker,
-    which :func:`reproduce` removes once summary.md is written."""
+def stale_products(out_dir: Path, scenarios: Sequence[str]) -> list[Path]:
+    """What an earlier reproduce left of these scenarios: summary.md, metrics.json, the
+    run CSVs, the figures and the comparison's files (removed before a new one writes)."""
     from .figures import FIGURES
     from .figures_extra import EXTRA_FIGURES
     from .style import FORMATS
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    marker = out_dir / INCOMPLETE
-    started = clock.strftime("%Y-%m-%d %H:%M:%S")
-    _write_whole(marker, (
-        f"'tora-cosim reproduce' (process {os.getpid()}) started writing this folder at {started}.\n"
-        "Until this file is gone the folder is incomplete: summary.md is written last, and the CSVs,\n"
-        "metrics.json and figures here may be missing or partial. The reproduce removes this file when\n"
-        "it has finished; a line below says how it ended if it did not finish.\n"))
     stale = [out_dir / "summary.md"]
+    stems = [stem for stem, _, _ in FIGURES] + list(EXTRA_FIGURES)
     for name in scenarios:
         folder = out_dir / name
         stale += [folder / "metrics.json", *(folder / f"{mode}.csv" for mode in MODES)]
-        stems = [stem for stem, _, _ in FIGURES] + list(EXTRA_FIGURES)
         stale += [folder / f"{stem}.{extension}" for stem in stems for extension in FORMATS]
-        comparison = folder / "comparison"
-        stale += [path for path in comparison.glob("*") if path.suffix in (".csv", ".json", ".md", ".png")]
-    for path in stale:
-        path.unlink(missing_ok=True)
-    return marker
-
-
-def _note_end(marker: Path, error: BaseException, stage: str) -> None:
-    """Say in the marker how the reproduce ended (best effort: the error itself matters more)."""
-    if isinstance(error, KeyboardInterrupt):
-        how = f"interrupted ({error})" if str(error) else "interrupted"
-    else:
-        how = f"failed ({type(error).__name__}: {error})"
-    try:
-        with marker.open("a") as stream:
-            stream.write(f"{clock.strftime('%Y-%m-%d %H:%M:%S')}: {how} while {stage}; no summary.md.\n")
-    except OSError:
-        pass
-
-
-def _write_whole(path: Path, text: str) -> None:
-    """Write ``path`` so that it is never seen half-written (a temporary file renamed)."""
-    partial = path.with_name(f".{path.name}.part")
-    try:
-        partial.write_text(text)
-        os.replace(partial, path)
-    finally:
-        partial.unlink(missing_ok=True)
+        stale += [path for path in (folder / "comparison").glob("*") if path.suffix in (".csv", ".json", ".md", ".png")]
+    return stale
 
 
 def scenario_metrics(tables: Mapping[str, CycleTable], wall_times: Mapping[str, float | None]) -> dict:

@@ -24,9 +24,11 @@ import numpy as np
 from ..protocol import MasterError
 from .api import simulate
 from .constants import AXES, DEFAULT_STEP_SIZE, MODE_PARAMETER, UNITS
+from .incomplete import incomplete_until_done
 from .metrics import axis_metrics, contraction_metrics, cycle_table
 from .provenance import resolved_parameters
 from .scenarios import scenario_named
+from .style import FORMATS
 from .system import resolve_system
 
 __all__ = ["DEFAULT_FACTORS", "DEFAULT_GAINS", "STABILITY_STOP_TIME", "stability_map", "stability_map_and_report"]
@@ -111,24 +113,27 @@ def stability_map(
     from .sweep.cluster import Cluster
 
     began = clock.perf_counter()
-    cluster = Cluster(client, None, workers)
-    try:
-        futures = cluster.client.map(map_point, tasks, pure=False)
-        rows = cluster.client.gather(futures)
-    finally:
-        cluster.close()
-    frame = pd.DataFrame(rows)
     folder = Path(out_dir) / OUT_FOLDER
-    folder.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(folder / "stability_map.csv", index=False)
-    paper = {"gain": values["controller"][f"Ac{axis}"],
-             "factor": values["controller"]["M_a"] / exact["M"]}
-    from .figures_extra import ssgfpt_functions, x_star_of_fmu
+    stale = [folder / "stability_map.csv", *(folder / f"stability_map.{extension}" for extension in FORMATS)]
+    with incomplete_until_done(folder, stale, "tora-cosim reproduce --stability-map",
+                               "running the map's co-simulations") as stage:
+        cluster = Cluster(client, None, workers)
+        try:
+            futures = cluster.client.map(map_point, tasks, pure=False)
+            rows = cluster.client.gather(futures)
+        finally:
+            cluster.close()
+        stage.doing = "drawing the map"
+        frame = pd.DataFrame(rows)
+        frame.to_csv(folder / "stability_map.csv", index=False)
+        paper = {"gain": values["controller"][f"Ac{axis}"],
+                 "factor": values["controller"]["M_a"] / exact["M"]}
+        from .figures_extra import ssgfpt_functions, x_star_of_fmu
 
-    c = values["controller"]
-    _, _, _, F_prime = ssgfpt_functions(c["Kc"], c["Dc"], c["Jc"])
-    slope = float(F_prime(x_star_of_fmu(system, base)))
-    files = _draw(frame, axis, gain_values, factor_values, paper, slope, folder / "stability_map")
+        c = values["controller"]
+        _, _, _, F_prime = ssgfpt_functions(c["Kc"], c["Dc"], c["Jc"])
+        slope = float(F_prime(x_star_of_fmu(system, base)))
+        files = _draw(frame, axis, gain_values, factor_values, paper, slope, folder / "stability_map")
     return {"rows": frame, "files": files, "paper_point": paper, "wall_time": clock.perf_counter() - began,
             "F_prime_x_star": slope, "stop_time": stop}
 
