@@ -16,7 +16,7 @@ from typing import IO, Sequence
 import numpy as np
 
 from .csvfile import CsvWriter
-from .stopping import STOP_SIGNALS, STOP_SIGNALS_RECEIVED, StopAtOnce
+from .stopping import STOP_SIGNALS, STOP_SIGNALS_RECEIVED, StopAtOnce, in_main_thread
 
 __all__ = ["CsvWriter", "MultiProgress", "ProgressBar", "Recorder", "StepCounter", "StopAtOnce", "StopOnSignal"]
 
@@ -206,6 +206,8 @@ class StopOnSignal:
         self._previous: dict = {}
 
     def __enter__(self) -> "StopOnSignal":
+        if not in_main_thread():  # only the main thread may handle signals: a guard that sees none
+            return self
         for number in self.SIGNALS:
             self._previous[number] = signal.signal(number, self._handle)
         return self

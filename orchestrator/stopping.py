@@ -8,8 +8,9 @@ while it starts.
 from __future__ import annotations
 
 import signal
+import threading
 
-__all__ = ["STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "StopAtOnce"]
+__all__ = ["STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "StopAtOnce", "in_main_thread"]
 
 #: Ctrl-C, SIGTERM and SIGHUP: each stops a command cleanly (exit 130 on the command line).
 STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()))
@@ -19,6 +20,11 @@ STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP
 #: extension's import (numpy's) or an FMU can surface as another error; a command that
 #: finds a signal here reports an interruption instead.
 STOP_SIGNALS_RECEIVED: list[int] = []
+
+
+def in_main_thread() -> bool:
+    """Whether signal handlers can be installed here (Python allows it in the main thread only)."""
+    return threading.current_thread() is threading.main_thread()
 
 
 class StopAtOnce:
@@ -31,6 +37,8 @@ class StopAtOnce:
         self._previous: dict = {}
 
     def __enter__(self) -> "StopAtOnce":
+        if not in_main_thread():  # only the main thread may handle signals
+            return self
         for number in STOP_SIGNALS:
             self._previous[number] = signal.signal(number, self._handle)
         return self
