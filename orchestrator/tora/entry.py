@@ -10,8 +10,9 @@ installs :func:`_stop_now` for SIGINT, SIGTERM and SIGHUP first: nothing has bee
 written yet, so stopping means one line and exit 130 at once.  The command line then
 turns the signals into KeyboardInterrupt for the work (:func:`orchestrator.tora.cli.main`),
 and when it returns they stop at once again, so a signal during the interpreter's
-shutdown is answered the same way.  Only the interpreter's own start, before the
-console script's first line, is out of reach (see docs/errors.md).
+shutdown is answered the same way.  Only what runs before the console script imports
+this module is out of reach: the interpreter's start and the ``import re`` of pip's
+script template (see docs/errors.md).
 """
 
 from __future__ import annotations
