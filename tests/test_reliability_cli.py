@@ -102,8 +102,198 @@ def test_reproduce_and_its_worker_processes_leave_nothing_in_the_temporary_folde
                                 str(tmp_path / "out"), "--no-progress"],
                                capture_output=True, text=True, timeout=300, env=os.environ | {"TMPDIR": str(scratch)})
     assert completed.returncode == 0, completed.stderr
-    assert list((tmp_path / "out").rglob("metrics.json"))
+    assert list((tmp_path / "out").rglob("metrics.json")) and (tmp_path / "out" / "summary.md").exists()
+    assert not (tmp_path / "out" / "INCOMPLETE").exists()  # a finished reproduce removes its marker
     assert [p.name for p in scratch.iterdir()] == []
+
+
+# -- stop signals at start-up and in reproduce's report phases (issue 24, items 3 and 4) -------------
+
+STOP_SIGNALS = [signal.SIGTERM, signal.SIGHUP, signal.SIGINT]
+CONSOLE_SCRIPT = Path(sys.executable).parent / "tora-cosim"
+
+#: Calls the installed console script's entry point as the script does and reports the
+#: modules imported between the script's first line and the handler for signal argv[1]
+#: (``signal.signal`` goes through ``_signal.signal``).
+HANDLER_PROBE = """
+import _signal, importlib.metadata, os, sys
+module, _, attribute = importlib.metadata.entry_points(group="console_scripts")["tora-cosim"].value.partition(":")
+wanted, before, install = int(sys.argv[1]), set(sys.modules), _signal.signal
+def recording(number, handler):
+    if number == wanted:
+        os.write(1, " ".join(sorted(set(sys.modules) - before)).encode() + b"\\n")
+        os._exit(0)
+    return install(number, handler)
+_signal.signal = recording
+sys.argv = ["tora-cosim", "check", "no-such-result.csv"]
+getattr(__import__(module, fromlist=[attribute]), attribute)()
+"""
+
+
+@pytest.mark.parametrize("signal_number", STOP_SIGNALS, ids=lambda number: signal.Signals(number).name)
+def test_the_console_script_handles_stop_signals_before_importing_anything_heavy(signal_number):
+    """Before the fix the handlers came after argparse, logging and the master's modules
+    (~150 ms: SIGTERM 143 without a message, Ctrl-C a traceback); SIGINT kept Python's."""
+    completed = subprocess.run([sys.executable, "-c", HANDLER_PROBE, str(int(signal_number))], capture_output=True,
+                               text=True, timeout=60)
+    assert completed.returncode == 0 and completed.stdout, f"no handler for {signal_number!r}: {completed.stderr}"
+    assert set(completed.stdout.split()) <= {"orchestrator", "orchestrator.tora", "orchestrator.tora.entry"}
+
+
+def _numpy_like(step=None):
+    """A stand-in for numpy's import: a stop signal arrives in its C code, which turns
+    the KeyboardInterrupt into an ImportError."""
+    def interrupted(*args):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)  # the handler runs here
+        except KeyboardInterrupt as error:
+            raise ImportError('PyCapsule_Import could not import module "datetime"') from error
+        raise AssertionError("no KeyboardInterrupt")
+    return interrupted
+
+
+@pytest.mark.parametrize("where", ["parser", "command"])
+def test_a_stop_signal_that_an_import_turns_into_another_error_is_still_an_interruption(where, monkeypatch, capsys):
+    """Seen before the fix: 60 lines of numpy's ImportError and exit 1 for a SIGTERM while
+    the sweep's parser imported numpy."""
+    import orchestrator.tora.cli as cli
+
+    if where == "parser":
+        monkeypatch.setattr(cli, "COMMANDS", [*cli.COMMANDS, _numpy_like()])
+    else:
+        monkeypatch.setattr(cli, "_check", _numpy_like())
+    code, _, err = _cli(["check", "no-such-result.csv"], capsys)
+    assert code == 130 and err.startswith("tora-cosim: interrupted (stopped by signal SIGTERM)"), err
+    assert len(err.splitlines()) == 1
+
+
+def _catches(pid: int, number: int) -> bool:
+    """Whether the process has a handler for the signal (its SigCgt mask in /proc)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (number - 1) & 1)
+    return False
+
+
+@pytest.mark.parametrize("signal_number", STOP_SIGNALS, ids=lambda number: signal.Signals(number).name)
+def test_a_stop_signal_in_the_first_moments_exits_130_with_one_line(system_file, tmp_path, signal_number):
+    """From the moment the console script's entry has its handlers (SIGTERM caught: Python
+    itself never catches it), through the imports, parsing and the run's start."""
+    for delay in (0, 0.005, 0.02, 0.05, 0.1, 0.2):
+        process = subprocess.Popen([sys.executable, str(CONSOLE_SCRIPT), "run", "--system", str(system_file),
+                                    "--stop-time", "30", "--no-progress", "--output", str(tmp_path / "r.csv")],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 30
+        while not _catches(process.pid, signal.SIGTERM) and time.monotonic() < deadline:
+            time.sleep(0.0005)
+        time.sleep(delay)
+        process.send_signal(signal_number)
+        sent = time.monotonic()
+        _, err = process.communicate(timeout=60)
+        assert process.returncode == 130 and time.monotonic() - sent < 2, (delay, process.returncode, err)
+        assert err.startswith("tora-cosim: interrupted") and len(err.splitlines()) == 1, (delay, err)
+
+
+def _reproduce(system_file, out: Path, scratch: Path, stop_time: str = "1", **popen) -> subprocess.Popen:
+    return subprocess.Popen([*CLI, "reproduce", "--system", str(system_file), "--stop-time", stop_time, "--scenario",
+                             "independent", "--out", str(out), "--no-progress"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=os.environ | {"TMPDIR": str(scratch)}, **popen)
+
+
+def _wait_for(process: subprocess.Popen, reached, what: str) -> None:
+    deadline = time.monotonic() + 240
+    while not reached():
+        assert process.poll() is None and time.monotonic() < deadline, f"reproduce ended before {what}"
+        time.sleep(0.01)
+
+
+def _stopped_incomplete(process: subprocess.Popen, out: Path, send) -> str:
+    """Send the signal; assert exit 130 within 2 s, one line, and the folder marked incomplete."""
+    send()
+    sent = time.monotonic()
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and time.monotonic() - sent < 2, (process.returncode, time.monotonic() - sent, err)
+    assert err.startswith("tora-cosim: interrupted") and len(err.splitlines()) == 1 and "incomplete" in err, err
+    assert "interrupted" in (out / "INCOMPLETE").read_text()
+    assert not (out / "summary.md").exists() and not list(out.rglob("metrics.json"))
+    return err
+
+
+@pytest.mark.parametrize("phase,signal_number,to_group", [
+    ("comparison", signal.SIGTERM, False),  # the compromise controller's runs, in the parent process
+    ("figures", signal.SIGHUP, False),  # drawn in worker processes the signal does not reach
+    ("figures", signal.SIGINT, True),  # Ctrl-C: the whole process group
+], ids=["comparison-SIGTERM", "figures-SIGHUP", "figures-Ctrl-C"])
+def test_a_stop_signal_in_reproduces_report_phases_stops_it_within_2_s(system_file, tmp_path, phase, signal_number,
+                                                                        to_group):
+    """Before the fix the signal was answered 4-28 s later, with exit 0 and a complete summary.md."""
+    out, scratch = tmp_path / "out", tmp_path / "scratch"
+    scratch.mkdir()
+    process = _reproduce(system_file, out, scratch, start_new_session=to_group)
+    folder = out / "independent"
+    reached = {"comparison": lambda: (folder / "comparison" / "compromise_non_adaptive.csv").exists(),
+               "figures": lambda: any(folder.glob("fig*.pdf"))}[phase]
+    _wait_for(process, reached, f"the {phase}")
+    send = (lambda: os.killpg(process.pid, signal_number)) if to_group else (lambda: process.send_signal(signal_number))
+    _stopped_incomplete(process, out, send)
+    assert list(scratch.iterdir()) == [] and not list(out.rglob(".*.part"))  # no half-drawn figure either
+
+
+def test_a_rerun_into_a_complete_folder_leaves_no_old_summary_beside_new_partial_runs(system_file, tmp_path):
+    """A complete folder's report products (names as a finished reproduce writes them) and
+    old runs; the rerun is stopped while its co-simulations write the new CSVs."""
+    out, scratch = tmp_path / "out", tmp_path / "scratch"
+    folder = out / "independent"
+    (folder / "comparison").mkdir(parents=True)
+    scratch.mkdir()
+    old = b"old run\n"
+    for name in ("summary.md", "independent/metrics.json", "independent/fig03_tracking_of_q1.png",
+                 "independent/fig03_tracking_of_q1.pdf", "independent/fig15_contraction_per_slot.png",
+                 "independent/non_adaptive.csv", "independent/adaptive.csv", "independent/comparison/comparison.json",
+                 "independent/comparison/comparison.md", "independent/comparison/comparison_errors.png",
+                 "independent/comparison/compromise_ssgfpt.csv"):
+        (out / name).write_bytes(old)
+    process = _reproduce(system_file, out, scratch, stop_time="3")
+
+    def new_rows() -> bool:
+        runs = [folder / "non_adaptive.csv", folder / "adaptive.csv"]
+        return any(path.exists() and path.stat().st_size > 100 and not path.read_bytes().startswith(old)
+                   for path in runs)
+
+    _wait_for(process, new_rows, "its runs")
+    _stopped_incomplete(process, out, lambda: process.send_signal(signal.SIGTERM))
+    left = [path.relative_to(out).as_posix() for path in out.rglob("*") if path.is_file()]
+    assert not [name for name in left if name.endswith((".png", ".pdf", ".json", ".md"))], left
+    assert not [path for path in out.rglob("*.csv") if path.read_bytes().startswith(old)], left
+
+
+def test_an_interrupted_stability_map_leaves_no_old_map_beside_the_marker(system_file, tmp_path, monkeypatch):
+    """The map's folder follows the same rule as reproduce's: old CSV and figures removed
+    before the runs, INCOMPLETE left by an interruption (here while its Dask runs go)."""
+    import orchestrator.tora.sweep.cluster as cluster_module
+    from orchestrator.tora.stability import stability_map
+
+    class Interrupted:
+        def __init__(self, *args):
+            self.client = self
+
+        def map(self, *args, **kwargs):
+            raise KeyboardInterrupt("stopped by signal SIGTERM")
+
+        def close(self):
+            pass
+
+    folder = tmp_path / "stability_map"
+    folder.mkdir()
+    for name in ("stability_map.csv", "stability_map.png", "stability_map.pdf"):
+        (folder / name).write_text("an earlier map")
+    monkeypatch.setattr(cluster_module, "Cluster", Interrupted)
+    with pytest.raises(KeyboardInterrupt, match="incomplete"):
+        stability_map(tmp_path, system=system_file, gains="-3:-1:2", factors="1.25:1.75:2", stop_time=1.0)
+    assert [path.name for path in folder.iterdir()] == ["INCOMPLETE"]
+    assert "interrupted (stopped by signal SIGTERM) while running the map's co-simulations" in (
+        folder / "INCOMPLETE").read_text()
 
 
 def test_an_unwritable_out_folder_is_one_line(system_file, tmp_path, capsys):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import time as clock
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,17 +24,19 @@ import pandas as pd
 
 from ..observers import StopOnSignal
 from ..protocol import steps_between
+from ..stopping import StopAtOnce
 from .api import simulate
 from .claims import claims
 from .comparison import compare, comparison_markdown
 from .constants import AXES, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODE_PARAMETER, MODES
+from .incomplete import Stage, incomplete_until_done, write_whole
 from .metrics import CycleTable, axis_metrics, contraction_metrics, cycle_table, error_extremes, torque_metrics
 from .provenance import provenance, resolved_parameters
 from .report import summary_markdown
 from .scenarios import Scenario, selected_scenarios
 from .system import resolve_system
 
-__all__ = ["REPORT_PARTS", "ScenarioRun", "reproduce", "reproduce_and_report", "scenario_metrics"]
+__all__ = ["REPORT_PARTS", "ScenarioRun", "reproduce", "reproduce_and_report", "scenario_metrics", "stale_products"]
 
 ALGORITHM = "gauss-seidel"
 
@@ -127,6 +130,15 @@ def reproduce(
     out_dir = Path(out_dir)
     system = resolve_system(system)
     chosen = selected_scenarios(scenario)
+    stale = stale_products(out_dir, [case.name for case in chosen])
+    with incomplete_until_done(out_dir, stale, "tora-cosim reproduce", "running the co-simulations") as stage:
+        return _reproduce(out_dir, stop_time, system, parameters, progress, observers, workers, chosen, stage)
+
+
+def _reproduce(out_dir: Path, stop_time: float, system: Path, parameters: Mapping[str, object] | None,
+               progress: bool, observers: Sequence, workers: int, chosen: list[Scenario],
+               stage: Stage) -> dict[str, dict]:
+    """:func:`reproduce` once the folder is marked incomplete; ``stage`` says what it does."""
     runs, settings = {}, {}
     for case in chosen:
         folder = out_dir / case.name
@@ -145,24 +157,50 @@ def reproduce(
             began = clock.perf_counter()
             simulate(**run, record=False, progress=progress, progress_label=f"{label:>28} ", observers=observers)
             wall_times[label] = clock.perf_counter() - began
-    results: dict[str, dict] = {}
-    scenario_runs = []
-    for case in chosen:
-        folder = out_dir / case.name
-        tables = {mode: cycle_table(pd.read_csv(folder / f"{mode}.csv")) for mode in MODES}
-        run = ScenarioRun(case, folder, system, stop_time, settings[case.name], tables,
-                          {mode: wall_times.get(f"{case.name}/{mode}") for mode in MODES})
-        for part in REPORT_PARTS:
-            part(run)
-        scenario_runs.append(run)
-    figures = _draw_figures([(run.out_dir, run.parameters) for run in scenario_runs], system, workers)
-    for run in scenario_runs:
-        run.metrics["figures"] = [str(p) for p in figures if p.parent == run.out_dir]
-        (run.out_dir / "metrics.json").write_text(json.dumps(run.metrics, indent=2) + "\n")
-        results[run.scenario.name] = run.metrics
-    sections = {run.scenario.name: run.sections for run in scenario_runs}
-    (out_dir / "summary.md").write_text(summary_markdown(results, sections))
+    # From here on no FMU steps but in the comparison's runs (which guard themselves):
+    # a stop signal ends the reading, the metrics and the figures at once.
+    with StopAtOnce():
+        for guard in observers:
+            if isinstance(guard, StopOnSignal):
+                guard.raise_if_received()  # came after the last step of the last run
+        results: dict[str, dict] = {}
+        scenario_runs = []
+        stage.doing = "computing the metrics and the comparison"
+        for case in chosen:
+            folder = out_dir / case.name
+            tables = {mode: cycle_table(pd.read_csv(folder / f"{mode}.csv")) for mode in MODES}
+            run = ScenarioRun(case, folder, system, stop_time, settings[case.name], tables,
+                              {mode: wall_times.get(f"{case.name}/{mode}") for mode in MODES})
+            for part in REPORT_PARTS:
+                part(run)
+            scenario_runs.append(run)
+        stage.doing = "drawing the figures"
+        figures = _draw_figures([(run.out_dir, run.parameters) for run in scenario_runs], system, workers)
+        stage.doing = "writing metrics.json and summary.md"
+        for run in scenario_runs:
+            run.metrics["figures"] = [str(p) for p in figures if p.parent == run.out_dir]
+            (run.out_dir / "metrics.json").write_text(json.dumps(run.metrics, indent=2) + "\n")
+            results[run.scenario.name] = run.metrics
+        sections = {run.scenario.name: run.sections for run in scenario_runs}
+        write_whole(out_dir / "summary.md", summary_markdown(results, sections))
     return results
+
+
+def stale_products(out_dir: Path, scenarios: Sequence[str]) -> list[Path]:
+    """What an earlier reproduce left of these scenarios: summary.md, metrics.json, the
+    run CSVs, the figures and the comparison's files (removed before a new one writes)."""
+    from .figures import FIGURES
+    from .figures_extra import EXTRA_FIGURES
+    from .style import FORMATS
+
+    stale = [out_dir / "summary.md"]
+    stems = [stem for stem, _, _ in FIGURES] + list(EXTRA_FIGURES)
+    for name in scenarios:
+        folder = out_dir / name
+        stale += [folder / "metrics.json", *(folder / f"{mode}.csv" for mode in MODES)]
+        stale += [folder / f"{stem}.{extension}" for stem in stems for extension in FORMATS]
+        stale += [path for path in (folder / "comparison").glob("*") if path.suffix in (".csv", ".json", ".md", ".png")]
+    return stale
 
 
 def scenario_metrics(tables: Mapping[str, CycleTable], wall_times: Mapping[str, float | None]) -> dict:
@@ -222,7 +260,6 @@ def _run_in_workers(runs: dict, workers: int, progress: bool, observers: Sequenc
     steps.  A signal only the parent received (e.g. SIGTERM) stops the workers the
     same way.
     """
-    import signal
     from concurrent.futures import wait
 
     from ..observers import MultiProgress
@@ -267,9 +304,33 @@ def _draw_figures(folders: list[tuple[Path, dict]], system: Path, workers: int) 
         return draw_jobs(jobs)
     # Dealt round-robin: the shares take about as long as each other.
     shares = [jobs[i::workers] for i in range(workers)]
-    with _pool(workers) as pool:
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context(), initializer=_stop_by_default)
+    try:
         parts = list(pool.map(draw_jobs, shares))
+    except BaseException:  # e.g. a stop signal: the drawing workers end now, not after their share
+        processes = list(pool._processes.values())
+        for process in processes:
+            process.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.join(timeout=1)
+        for folder, _ in folders:  # what they were drawing (figures are renamed into place whole)
+            for partial in Path(folder).glob(".*.part"):
+                partial.unlink(missing_ok=True)
+        raise
+    pool.shutdown()
     return [path for part in parts for path in part]
+
+
+def _stop_by_default() -> None:
+    """A drawing worker's start-up: SIGTERM and SIGHUP end it, Ctrl-C (sent to the whole
+    process group) is left to the parent, which ends the workers; the handlers forked
+    from the parent would raise KeyboardInterrupt here, a traceback from an idle worker."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for number in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(number, signal.SIG_DFL)
 
 
 def reproduce_and_report(
