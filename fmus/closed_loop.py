@@ -98,7 +98,9 @@ def _container_variable(variable, name: str, start: object | None):
     """The container's copy of a component variable (fmpy's ModelVariable)."""
     from attrs import evolve
 
-    copied = evolve(variable, name=name, valueReference=None)
+    # A component's Model Exchange form (the plant's derivative relations) is no part
+    # of the co-simulation container.
+    copied = evolve(variable, name=name, valueReference=None, derivative=None)
     if variable.causality in ("output", "calculatedParameter") and variable.initial == "calculated":
         # the default, left implicit: the FMI Library (libcosim) rejects an explicit
         # initial="calculated" on Integer and Boolean outputs as lacking a start value

@@ -1,8 +1,10 @@
 """Build the native FMUs (C, no Python inside), starting with ToraPlantNative.fmu.
 
-Each native FMU is one model file in C (its variable table, equations and step)
-over the shared FMI 2.0 layer in ``fmus/native/`` (``fmi2_common.c``/``.h``), and has
-the interface of its pythonfmu twin.  Nothing about that interface is written twice
+Each native FMU is one model file in C (its variable table and its physics or law)
+over the layers shared in ``fmus/native/`` (the Python-parity helpers, the generic
+integrator, the version-neutral model interface ``model.h`` with its core
+``instance.c``, and the glue of one FMI version), and has the interface of its
+pythonfmu twin.  Nothing about that interface is written twice
 by hand:
 
 * ``modelDescription.xml`` is generated from the Python definitions (for the plant
@@ -37,9 +39,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import ModuleType
 from typing import Callable
-from xml.etree import ElementTree
 
-from .units import add_units
+from . import native_description
 
 __all__ = [
     "CompilerNotFound",
@@ -54,26 +55,23 @@ __all__ = [
 ]
 
 FMU_FOLDER = Path(__file__).resolve().parent
-#: The FMI 2.0 layer every native FMU shares.
+#: The layers every native FMU shares: the Python-parity helpers, the generic
+#: integrator, the version-neutral model interface and its core, then the glue of
+#: one FMI version (GLUE_SOURCES).
 COMMON_FOLDER = FMU_FOLDER / "native"
-COMMON_SOURCES = (COMMON_FOLDER / "fmi2_common.c", COMMON_FOLDER / "fmi2_common.h")
+COMMON_SOURCES = tuple(
+    COMMON_FOLDER / name
+    for name in ("python_parity.h", "python_parity.c", "dp45.h", "dp45.c", "model.h", "instance.c")
+)
+GLUE_SOURCES = {"2.0": (COMMON_FOLDER / "fmi2_functions.c",), "3.0": (COMMON_FOLDER / "fmi3_functions.c",)}
 NATIVE_FOLDER = FMU_FOLDER / "ToraPlantNative"
 SOURCE = NATIVE_FOLDER / "toraplant_native.c"
 PHYSICS = FMU_FOLDER / "ToraPlant" / "toraplant_physics.py"
 
 MODEL_IDENTIFIER = "ToraPlantNative"
 DESCRIPTION = "Exact TORA variant of Tar, Bito, Rudas (2016), eq. (4); Dormand-Prince RK 4(5) inside; native C"
-AUTHOR = "tora-cosim"
 #: As ToraPlant.fmu's DefaultExperiment (toraplant_slave.ToraPlant.default_experiment).
 DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 30.0, "stepSize": 0.001}
-#: The log categories of ToraPlant.fmu (pythonfmu's), in its order.
-LOG_CATEGORIES = {
-    "logStatusWarning": "Log messages with fmi2Warning status.",
-    "logStatusDiscard": "Log messages with fmi2Discard status.",
-    "logStatusError": "Log messages with fmi2Error status.",
-    "logStatusFatal": "Log messages with fmi2Fatal status.",
-    "logAll": "Log all messages.",
-}
 #: -ffp-contract=off: no fused multiply-add even where the target has one, so the C
 #: code evaluates every expression exactly as the Python plant does.
 CFLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wextra")
@@ -100,6 +98,9 @@ class NativeFmu:
     definitions: str  # where the Python definitions live (for messages)
     variables: Callable[[], list[dict]]
     default_experiment: dict = field(default_factory=lambda: dict(DEFAULT_EXPERIMENT))
+    #: Model Exchange: derivative -> the state it is the derivative of (empty: the FMU
+    #: is for co-simulation only).  The C model's STATES table lists the same states.
+    derivatives: dict[str, str] = field(default_factory=dict)
 
     @property
     def readme(self) -> Path:
@@ -107,8 +108,13 @@ class NativeFmu:
 
     @property
     def sources(self) -> tuple[Path, ...]:
-        """The files compiled (and shipped under sources/): the model's, then the layer's."""
-        return (self.source, *COMMON_SOURCES)
+        """The files compiled (and shipped under sources/) for FMI 2.0: the model's,
+        then the shared layers'."""
+        return self.sources_for("2.0")
+
+    def sources_for(self, fmi_version: str) -> tuple[Path, ...]:
+        """The model's file, the shared layers and the glue of this FMI version."""
+        return (self.source, *COMMON_SOURCES, *GLUE_SOURCES[fmi_version])
 
 
 def load_physics() -> ModuleType:
@@ -176,7 +182,7 @@ _TABLE = re.compile(r"#define\s+MODEL_VARIABLES\(X\)((?:[^\n]*\\\n)*[^\n]*)")
 
 
 def kind_token(variable: dict) -> str:
-    """The kind of a variable as the C tables spell it (see fmus/native/fmi2_common.h)."""
+    """The kind of a variable as the C tables spell it (see fmus/native/model.h)."""
     kind = _KIND.get((variable["causality"], variable["variability"]))
     suffix = _TYPE_SUFFIX.get(variable.get("type", "Real"))
     if kind is None or suffix is None:
@@ -234,72 +240,9 @@ def check_variable_table(
             )
 
 
-def _start_text(variable: dict) -> str:
-    start, kind = variable["start"], variable.get("type", "Real")
-    if kind == "Boolean":
-        return "true" if start else "false"
-    if kind == "Integer":
-        return str(int(start))
-    return repr(float(start))
-
-
-def model_description(variables: list[dict], guid: str, fmu: NativeFmu | None = None) -> bytes:
-    """modelDescription.xml of a native FMU (FMI 2.0, co-simulation); default: the plant."""
-    fmu = fmu or PLANT
-    root = ElementTree.Element(
-        "fmiModelDescription",
-        fmiVersion="2.0",
-        modelName=fmu.model_identifier,
-        guid=guid,
-        description=fmu.description,
-        author=AUTHOR,
-        generationTool="tora-cosim fmus/native_build.py",
-        variableNamingConvention="structured",
-    )
-    cosimulation = ElementTree.SubElement(
-        root,
-        "CoSimulation",
-        modelIdentifier=fmu.model_identifier,
-        needsExecutionTool="false",
-        canHandleVariableCommunicationStepSize="true",
-        canInterpolateInputs="false",
-        canRunAsynchronuously="false",
-        canBeInstantiatedOnlyOncePerProcess="false",
-        canNotUseMemoryManagementFunctions="true",
-        canGetAndSetFMUstate="true",
-        canSerializeFMUstate="true",
-        providesDirectionalDerivative="false",
-    )
-    sources = ElementTree.SubElement(cosimulation, "SourceFiles")
-    for path in fmu.sources:
-        if path.suffix == ".c":
-            ElementTree.SubElement(sources, "File", name=path.name)
-    categories = ElementTree.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES.items():
-        ElementTree.SubElement(categories, "Category", name=name, description=text)
-    ElementTree.SubElement(root, "DefaultExperiment", {k: repr(v) for k, v in fmu.default_experiment.items()})
-    model_variables_element = ElementTree.SubElement(root, "ModelVariables")
-    for reference, v in enumerate(variables):
-        attributes = dict(name=v["name"], valueReference=str(reference), description=v["description"], causality=v["causality"])
-        if v["variability"] is not None:
-            attributes["variability"] = v["variability"]
-        element = ElementTree.SubElement(model_variables_element, "ScalarVariable", attributes)
-        ElementTree.SubElement(element, v.get("type", "Real"), {} if v["start"] is None else {"start": _start_text(v)})
-    # FMI 2.0 section 2.2.8: every output in Outputs; in InitialUnknowns the outputs
-    # whose initial is not "exact" (here all: calculated) and calculated parameters.
-    # No dependencies attribute: each depends on all knowns.
-    structure = ElementTree.SubElement(root, "ModelStructure")
-    outputs = [index for index, v in enumerate(variables, start=1) if v["causality"] == "output"]
-    initial = outputs + [index for index, v in enumerate(variables, start=1) if v["causality"] == "calculatedParameter"]
-    for tag, indices in (("Outputs", outputs), ("InitialUnknowns", sorted(initial))):
-        if indices:
-            parent = ElementTree.SubElement(structure, tag)
-            for index in indices:
-                ElementTree.SubElement(parent, "Unknown", index=str(index))
-    ElementTree.indent(root, space="  ")
-    text = ElementTree.tostring(root, encoding="unicode")
-    xml = ('<?xml version="1.0" encoding="UTF-8"?>\n' + text + "\n").encode("utf-8")
-    return add_units(xml, {v["name"]: v.get("unit", "") for v in variables})
+def model_description(variables: list[dict], guid: str, fmu: NativeFmu | None = None, version: str = "2.0") -> bytes:
+    """modelDescription.xml of a native FMU (default: the plant) for FMI ``version``."""
+    return native_description.model_description(variables, guid, fmu or PLANT, version)
 
 
 def fmpy_include_dir() -> Path:
@@ -326,7 +269,7 @@ def find_compiler(cc: str | None, needed_by: str = f"{MODEL_IDENTIFIER}.fmu") ->
     return [resolved, *command[1:]]
 
 
-def compile_command(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = None) -> list[str]:
+def compile_command(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = None, version: str = "2.0") -> list[str]:
     """The compiler call that makes the FMU's shared library from its sources."""
     return [
         *find_compiler(cc, f"{fmu.model_identifier}.fmu"),
@@ -336,13 +279,13 @@ def compile_command(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = No
         f'-DMODEL_GUID="{guid}"',
         "-o",
         str(binary),
-        *(str(path) for path in fmu.sources if path.suffix == ".c"),
+        *(str(path) for path in fmu.sources_for(version) if path.suffix == ".c"),
         *LIBS,
     ]
 
 
-def compile_fmu(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = None) -> None:
-    command = compile_command(fmu, binary, guid, cc)
+def compile_fmu(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = None, version: str = "2.0") -> None:
+    command = compile_command(fmu, binary, guid, cc, version)
     try:
         result = subprocess.run(command, capture_output=True, text=True)
     except OSError as error:
@@ -358,36 +301,51 @@ def _zip_entry(sink: zipfile.ZipFile, name: str, data: bytes, executable: bool =
     sink.writestr(info, data)
 
 
-def build_native(fmu: NativeFmu, out_dir: Path, cc: str | None = None) -> Path:
-    """Build one native FMU into out_dir and return its path.
+def guid_header(guid: str) -> bytes:
+    """sources/model_guid.h of an FMU: its GUID (instantiation token) written in."""
+    return (f"/* The GUID (FMI 2.0) or instantiation token (FMI 3.0) of this FMU. */\n"
+            f"#ifndef MODEL_GUID\n#define MODEL_GUID \"{guid}\"\n#endif\n").encode("utf-8")
+
+
+def build_native(fmu: NativeFmu, out_dir: Path, cc: str | None = None, version: str = "2.0") -> Path:
+    """Build one native FMU for FMI ``version`` ("2.0" or "3.0") into out_dir and
+    return its path.
 
     ``cc`` is the C compiler (default: $CC, else ``cc``); without one this raises
     :class:`CompilerNotFound` (a RuntimeError) with a one-line message.
     """
     out_dir = Path(out_dir)
-    texts = {path: path.read_text(encoding="utf-8") for path in fmu.sources}
+    sources = fmu.sources_for(version)
+    texts = {path: path.read_text(encoding="utf-8") for path in (*sources, COMMON_FOLDER / "model_guid.h")}
     variables = fmu.variables()
     check_variable_table(variables, texts[fmu.source], fmu.source.name, fmu.definitions)
     # The GUID names this interface and these sources: a changed model gets a new one.
-    digest = hashlib.sha256(model_description(variables, "", fmu).rstrip())
+    digest = hashlib.sha256(model_description(variables, "", fmu, version).rstrip())
     for text in texts.values():
         digest.update(text.encode("utf-8"))
     guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"urn:tora-cosim:{fmu.model_identifier}:{digest.hexdigest()}"))
-    xml = model_description(variables, guid, fmu)
+    if version != "2.0":
+        guid = "{" + guid + "}"
+    xml = model_description(variables, guid, fmu, version)
+    shipped = {f"sources/{path.name}": text.encode("utf-8") for path, text in texts.items()}
+    shipped["sources/model_guid.h"] = guid_header(guid)
+    if version != "2.0":
+        shipped["sources/buildDescription.xml"] = native_description.build_description(fmu, version)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{fmu.model_identifier}.fmu"
     with tempfile.TemporaryDirectory(prefix="tora-native-") as tmp:
         binary = Path(tmp) / f"{fmu.model_identifier}.so"
-        compile_fmu(fmu, binary, guid, cc)
+        compile_fmu(fmu, binary, guid, cc, version)
         handle, partial_name = tempfile.mkstemp(dir=out_dir, prefix=f".{fmu.model_identifier}.", suffix=".fmu.part")
         os.close(handle)
         partial = Path(partial_name)
+        platform = "linux64" if version == "2.0" else "x86_64-linux"
         try:
             with zipfile.ZipFile(partial, "w") as sink:
                 _zip_entry(sink, "modelDescription.xml", xml)
-                _zip_entry(sink, f"binaries/linux64/{fmu.model_identifier}.so", binary.read_bytes(), executable=True)
-                for path, text in texts.items():
-                    _zip_entry(sink, f"sources/{path.name}", text.encode("utf-8"))
+                _zip_entry(sink, f"binaries/{platform}/{fmu.model_identifier}.so", binary.read_bytes(), executable=True)
+                for name, data in shipped.items():
+                    _zip_entry(sink, name, data)
                 if fmu.readme.exists():
                     _zip_entry(sink, "documentation/README.md", fmu.readme.read_bytes())
             partial.chmod(0o644)
@@ -398,9 +356,13 @@ def build_native(fmu: NativeFmu, out_dir: Path, cc: str | None = None) -> Path:
     return target
 
 
-PLANT = NativeFmu(MODEL_IDENTIFIER, DESCRIPTION, SOURCE, "toraplant_physics", lambda: model_variables())
+#: The plant's Model Exchange form: q' = dq, dq' = ddq (the STATES of toraplant_native.c).
+PLANT_DERIVATIVES = {f"dq{i}": f"q{i}" for i in (1, 2, 3)} | {f"ddq{i}": f"dq{i}" for i in (1, 2, 3)}
+PLANT = NativeFmu(MODEL_IDENTIFIER, DESCRIPTION, SOURCE, "toraplant_physics", lambda: model_variables(),
+                  derivatives=PLANT_DERIVATIVES)
 
 
-def build_native_plant(out_dir: Path, cc: str | None = None) -> Path:
-    """Build ToraPlantNative.fmu into out_dir and return its path (see build_native)."""
-    return build_native(PLANT, out_dir, cc)
+def build_native_plant(out_dir: Path, cc: str | None = None, version: str = "2.0") -> Path:
+    """Build ToraPlantNative.fmu (FMI ``version``) into out_dir and return its path
+    (see build_native)."""
+    return build_native(PLANT, out_dir, cc, version)

@@ -143,10 +143,10 @@ def controller_fmu() -> NativeFmu:
     return _controller()
 
 
-def build_native_controller(out_dir: Path, cc: str | None = None) -> Path:
-    """Build SsgfptControllerNative.fmu into out_dir and return its path (see
-    fmus.native_build.build_native: CompilerNotFound without a C compiler)."""
-    return build_native(controller_fmu(), out_dir, cc)
+def build_native_controller(out_dir: Path, cc: str | None = None, version: str = "2.0") -> Path:
+    """Build SsgfptControllerNative.fmu (FMI ``version``) into out_dir and return its
+    path (see fmus.native_build.build_native: CompilerNotFound without a C compiler)."""
+    return build_native(controller_fmu(), out_dir, cc, version)
 
 
 if __name__ == "__main__":

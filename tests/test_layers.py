@@ -5,6 +5,7 @@ modules small enough to read in one sitting."""
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -97,3 +98,55 @@ def test_there_are_no_import_circles(graph):
 def test_no_module_is_longer_than_one_sitting():
     long = {str(p.relative_to(ROOT)): n for p in _modules().values() if (n := len(p.read_text().splitlines())) > MAX_LINES}
     assert not long, long
+
+
+# -- C -------------------------------------------------------------------------------------
+#: The layers of the native FMUs' C code, lowest first (fmus/native/model.h): a file
+#: includes only headers of layers below its own (and its own header); only the glue
+#: of an FMI version includes that version's headers.
+C_LAYER_OF_HEADER = {"python_parity.h": 0, "dp45.h": 1, "model_guid.h": 1, "model.h": 2}
+#: The sources of fmus/native/ below the glue, by the header they implement.
+C_HEADER_OF_SOURCE = {"python_parity.c": "python_parity.h", "dp45.c": "dp45.h", "instance.c": "model.h"}
+GLUE = re.compile(r"fmi\d_functions\.c$")
+
+
+def _c_files() -> list[Path]:
+    return sorted(p for package in PACKAGES for p in (ROOT / package).rglob("*") if p.suffix in (".c", ".h"))
+
+
+def _c_layer(path: Path) -> int:
+    """0 the Python-parity helpers, 1 the integrator, 2 the neutral model interface and
+    its core, 3 a model (fmus/<Model>Native/) or the glue of an FMI version."""
+    if path.parent.name == "native" and not GLUE.search(path.name):
+        return C_LAYER_OF_HEADER[C_HEADER_OF_SOURCE.get(path.name, path.name)]
+    return 3
+
+
+def _includes(path: Path) -> list[str]:
+    return re.findall(r'^\s*#\s*include\s+"([^"]+)"', path.read_text(), flags=re.MULTILINE)
+
+
+def test_no_c_file_is_longer_than_one_sitting():
+    assert _c_files(), "no C files found"
+    long = {str(p.relative_to(ROOT)): n for p in _c_files() if (n := len(p.read_text().splitlines())) > MAX_LINES}
+    assert not long, long
+
+
+def test_the_native_c_includes_follow_the_layers():
+    native = [p for p in _c_files() if p.parent.name == "native" or p.parent.name.endswith("Native")]
+    unknown = [p.name for p in native if p.parent.name == "native" and not GLUE.search(p.name)
+               and C_HEADER_OF_SOURCE.get(p.name, p.name) not in C_LAYER_OF_HEADER]
+    assert not unknown, f"give these files a layer in tests/test_layers.py: {unknown}"
+    assert len(native) >= 10, native
+    offending = []
+    for path in native:
+        layer = _c_layer(path)
+        for header in _includes(path):
+            if header.startswith("fmi"):
+                if not GLUE.search(path.name):
+                    offending.append(f"{path.name} includes {header}: only the FMI glue may")
+            elif header not in C_LAYER_OF_HEADER:
+                offending.append(f"{path.name} includes {header}, which is no layer's header")
+            elif C_LAYER_OF_HEADER[header] >= layer and header not in (path.name, C_HEADER_OF_SOURCE.get(path.name)):
+                offending.append(f"{path.name} (layer {layer}) includes {header} (layer {C_LAYER_OF_HEADER[header]})")
+    assert not offending, offending

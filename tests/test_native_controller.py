@@ -44,8 +44,8 @@ def test_the_binary_needs_no_python(built, tmp_path):
     assert "libpython" not in ldd.stdout and "not found" not in ldd.stdout
     names = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()}
     assert not [n for n in names if n.endswith(".py")]
-    assert {"documentation/README.md", "sources/ssgfptcontroller_native.c", "sources/fmi2_common.c",
-            "sources/fmi2_common.h"} <= names
+    assert {"documentation/README.md", "sources/ssgfptcontroller_native.c", "sources/model.h", "sources/instance.c",
+            "sources/fmi2_functions.c", "sources/python_parity.c"} <= names
 
 
 def _interface(description):

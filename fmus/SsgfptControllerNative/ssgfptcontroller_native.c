@@ -1,7 +1,10 @@
 /*
  * SsgfptControllerNative: SSGFPT adaptive control with rotary time-sharing (Tar,
- * Bito, Rudas 2016) as a native FMI 2.0 co-simulation slave (no Python inside),
- * over the shared FMI layer in fmus/native/fmi2_common.c.
+ * Bito, Rudas 2016), the control law only: its variable table, the law, the
+ * validation of its parameters and the hooks of the version-neutral model interface
+ * (fmus/native/model.h); the FMI glue (fmi2_functions.c, fmi3_functions.c) makes it
+ * an FMI 2.0 or 3.0 co-simulation FMU.  A sampled control law has no honest Model
+ * Exchange form, so it offers co-simulation only.
  *
  * A port of the controller package (ssgfpt.py, schedule.py, tracking.py,
  * inverse_models.py, law.py, parameters.py) and of the behaviour of
@@ -10,11 +13,7 @@
  * the same libm (sin, cos, tanh, atanh, pow, floor are the functions Python's math
  * module calls).  Where Python raises (math domain error, division by zero, floor of
  * a NaN or an infinity) this file reports the same text.  fmus/native_controller.py
- * generates the modelDescription.xml from the Python definitions, checks the
- * variable table below against them and compiles this file with the shared layer:
- *
- *     cc -std=c99 -shared -fPIC -O2 -ffp-contract=off -I<fmpy>/c-code -Ifmus/native \
- *        -DMODEL_GUID='"..."' ssgfptcontroller_native.c fmus/native/fmi2_common.c -lm
+ * checks the variable table below against the Python definitions before compiling.
  */
 
 #include <math.h>
@@ -23,7 +22,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "fmi2_common.h"
+#include "model.h"
 
 /* ---------------------------------------------------------------------------------
  * The variables, in value-reference order (python -m fmus.native_controller prints
@@ -379,7 +378,7 @@ static void publish(double *values, double Q1, int axis, int adaptivity_on, cons
  * ------------------------------------------------------------------------------ */
 /* In initialization mode x_star follows Kc, Dc, Jc (the slave's _preview); until a
  * valid set is seen it is that of the defaults, as the slave starts with. */
-static fmi2Status controller_preview(Instance *inst) {
+static Status controller_preview(Instance *inst) {
     char problems[MESSAGE_CAPACITY];
     double *values = fmu_values(inst);
     Law *law = (Law *)fmu_data(inst);
@@ -387,16 +386,16 @@ static fmi2Status controller_preview(Instance *inst) {
     const char *error = NULL;
     Map m;
     if (parameter_problems(values, problems, sizeof problems, 1)) {
-        if (law->x_star_previewed) return fmi2OK;
+        if (law->x_star_previewed) return STATUS_OK;
         source = START_VALUES;
     }
     map_init(&m, source[VR_Kc], source[VR_Dc], source[VR_Jc]);
     values[VR_x_star] = fixed_point(&m, &error);
     law->x_star_previewed = 1;
-    return fmi2OK;
+    return STATUS_OK;
 }
 
-static fmi2Status controller_exit_initialization(Instance *inst) {
+static Status controller_exit_initialization(Instance *inst) {
     char problems[MESSAGE_CAPACITY], text[MESSAGE_CAPACITY + 64];
     double *values = fmu_values(inst), t = inst->state->grid.start, qN[3], motion[3], time_in_slot;
     Law *law = (Law *)fmu_data(inst);
@@ -425,25 +424,25 @@ static fmi2Status controller_exit_initialization(Instance *inst) {
     law->x_star_previewed = 1;
     values[VR_x_star] = law->x_star;
     publish(values, 0.0, axis, 0, qN, 0.0, 0.0, 0.0);
-    return fmi2OK;
+    return STATUS_OK;
 }
 
 /* A tunable parameter set after initialization (the slave's _retune): the law reads
  * gains, model and limits from the values, so only a refusal has work to do. */
-static fmi2Status controller_retune(Instance *inst, fmi2ValueReference vr, double old_value) {
+static Status controller_retune(Instance *inst, uint32_t vr, double old_value) {
     char problems[MESSAGE_CAPACITY];
     double *values = fmu_values(inst);
     if (parameter_problems(values, problems, sizeof problems, 0)) {
         values[vr] = old_value;
         return fmu_fail(inst, problems);
     }
-    return fmi2OK;
+    return STATUS_OK;
 }
 
 static const char *const INPUT_NAMES[] = {"q1", "q2", "q3", "dq1", "dq2", "dq3", "ddq1", "ddq2", "ddq3"};
 
 /* ControlLaw._reject_non_finite: name the first non-finite measurement. */
-static fmi2Status reject_non_finite(Instance *inst, double t, const double *inputs, int count) {
+static Status reject_non_finite(Instance *inst, double t, const double *inputs, int count) {
     char text[256];
     int i;
     for (i = 0; i < count; i++)
@@ -457,7 +456,7 @@ static fmi2Status reject_non_finite(Instance *inst, double t, const double *inpu
 }
 
 /* ControlLaw.cycle at t = t_k (snapped to the grid) with the inputs at t_k. */
-static fmi2Status controller_do_step(Instance *inst, double raw_time, double t, double step) {
+static Status controller_do_step(Instance *inst, double raw_time, double t, double step) {
     char text[512];
     double *values = fmu_values(inst);
     Law *law = (Law *)fmu_data(inst);
@@ -543,7 +542,7 @@ static fmi2Status controller_do_step(Instance *inst, double raw_time, double t, 
                  py_repr(limit).text, py_repr(raw_time).text);
         fmu_warn(inst, text);
     }
-    return fmi2OK;
+    return STATUS_OK;
 }
 
 static int controller_valid_data(const void *data) {
@@ -574,4 +573,9 @@ const Model MODEL = {
     controller_retune,
     controller_do_step,
     controller_valid_data,
+    0, /* no continuous states: co-simulation only */
+    NULL,
+    NULL,
+    NULL,
+    NULL,
 };
