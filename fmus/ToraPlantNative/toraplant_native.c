@@ -246,12 +246,11 @@ static Status plant_preview(Instance *inst) {
     char problems[MESSAGE_CAPACITY];
     double *values = fmu_values(inst);
     PlantData *data = (PlantData *)fmu_data(inst);
-    Dynamics d;
     const char *why;
     if (parameter_problems(values, problems, sizeof problems)) return STATUS_OK;
-    dynamics_init(&d, values);
+    dynamics_init(&data->dynamics, values); /* (Model Exchange: derivatives at the start) */
     initial_state(values, data->y);
-    why = publish(values, &d, data->y);
+    why = publish(values, &data->dynamics, data->y);
     return why ? undefined_at_start(inst, why) : STATUS_OK;
 }
 

@@ -47,17 +47,22 @@ def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True)
     """Build the FMUs, ToraClosedLoop.ssp and ToraClosedLoop.fmu into out_dir; returns the .ssp path.
 
     With ``native`` also the native FMUs and, where both were built (a C compiler is
-    present), ToraClosedLoopNative.ssp: the same system of the native FMUs."""
+    present), ToraClosedLoopNative.ssp: the same system of the native FMUs, and their
+    FMI 3.0 variants in ``fmi3/`` (fmus/native_variants.py)."""
     from fmus.build import build_all
+    from fmus.native_variants import FMI3_FOLDER, build_native_fmi3
 
     out_dir = Path(out_dir)
     fmus = build_all(out_dir, native=native)
     native_system = out_dir / NATIVE_SYSTEM_FILE
     if all(model in fmus for model in NATIVE_INSTANCE_OF_MODEL):
         write_closed_loop(native_system, "ToraClosedLoopNative", fmus, NATIVE_INSTANCE_OF_MODEL)
+        build_native_fmi3(out_dir / FMI3_FOLDER)
     elif native:
         native_system.unlink(missing_ok=True)  # it would name FMUs of an earlier build
         native_system.with_suffix(".fmu").unlink(missing_ok=True)
+        for stale in (out_dir / FMI3_FOLDER).glob("*.fmu"):
+            stale.unlink()
     return write_closed_loop(out_dir / SYSTEM_FILE, "ToraClosedLoop", fmus, INSTANCE_OF_MODEL)
 
 
@@ -183,4 +188,5 @@ def build_products(out_dir: Path = DEFAULT_BUILD_DIR) -> list[Path]:
     """``tora-cosim build``: every FMU and system file, built into out_dir."""
     ssp = build_default_system(Path(out_dir))
     native = Path(out_dir) / NATIVE_SYSTEM_FILE
-    return sorted(Path(out_dir).glob("*.fmu")) + [ssp] + ([native] if native.exists() else [])
+    fmi3 = sorted((Path(out_dir) / "fmi3").glob("*.fmu"))
+    return sorted(Path(out_dir).glob("*.fmu")) + fmi3 + [ssp] + ([native] if native.exists() else [])

@@ -1,0 +1,33 @@
+"""The native FMUs for every FMI version: ``build/`` holds the FMI 2.0 ones (from
+fmus/build.py), ``build/fmi3/`` the FMI 3.0 co-simulation (and, for the plant, Model
+Exchange) variants of the same models, with the same names, variables and value
+references, and the same reference sets (``extra/org.fmi-standard.fmi-ls-ref/``).
+
+The FMI 3.0 closed loop is not built: fmpy's container (0.3.32) writes FMI 2.0
+model descriptions only (``fmus/closed_loop.py``), so the plant and the controller
+ship alone; docs/fmus.md says how to couple them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .native_build import FMU_FOLDER, MODEL_IDENTIFIER, build_native_plant
+from .native_controller import MODEL_IDENTIFIER as CONTROLLER_IDENTIFIER
+from .native_controller import build_native_controller
+from .reference_sets import add_reference_sets
+
+__all__ = ["FMI3_FOLDER", "build_native_fmi3"]
+
+#: Below the build folder.
+FMI3_FOLDER = "fmi3"
+
+
+def build_native_fmi3(out_dir: Path, cc: str | None = None) -> dict[str, Path]:
+    """Build ToraPlantNative.fmu and SsgfptControllerNative.fmu for FMI 3.0 into
+    out_dir (e.g. build/fmi3/); returns model name -> path.  Raises
+    fmus.native_build.CompilerNotFound without a C compiler."""
+    built = {}
+    for name, build in ((MODEL_IDENTIFIER, build_native_plant), (CONTROLLER_IDENTIFIER, build_native_controller)):
+        built[name] = add_reference_sets(build(Path(out_dir), cc, version="3.0"), FMU_FOLDER / name)
+    return built

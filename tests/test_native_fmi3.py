@@ -1,0 +1,158 @@
+"""The FMI 3.0 variants of the native FMUs (fmus/native/fmi3_functions.c over the same
+model core; build/fmi3/): valid against the FMI 3.0 schema, the instantiation token
+checked, the same numbers as the FMI 2.0 FMUs to the last bit (each reference set
+reproduced exactly; plant runs at steps where the integrator rejects substeps), FMU
+state get/set/serialize."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi3 import FMU3Slave
+from fmpy.util import read_csv
+from fmpy.validation import validate_fmu
+
+from fmus.native_build import FMU_FOLDER, build_native_plant
+from fmus.native_controller import build_native_controller
+from fmus.native_variants import build_native_fmi3
+from tests.helpers import c_compiler
+
+pytestmark = pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs")
+MODELS = ["ToraPlantNative", "SsgfptControllerNative"]
+
+
+@pytest.fixture(scope="module")
+def fmi3(tmp_path_factory) -> dict[str, Path]:
+    return build_native_fmi3(tmp_path_factory.mktemp("fmi3"))
+
+
+@pytest.fixture(scope="module")
+def fmi2(tmp_path_factory) -> dict[str, Path]:
+    out = tmp_path_factory.mktemp("fmi2")
+    return {"ToraPlantNative": build_native_plant(out), "SsgfptControllerNative": build_native_controller(out)}
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_valid_fmi3_with_an_instantiation_token(fmi3, fmi2, model):
+    assert validate_fmu(str(fmi3[model])) == []
+    description = read_model_description(str(fmi3[model]))
+    assert description.fmiVersion == "3.0"
+    assert description.instantiationToken.startswith("{")
+    assert description.coSimulation.canGetAndSetFMUstate and description.coSimulation.canSerializeFMUstate
+    assert (description.modelExchange is not None) == (model == "ToraPlantNative")
+    names = zipfile.ZipFile(fmi3[model]).namelist()
+    assert f"binaries/x86_64-linux/{model}.so" in names
+    assert {"sources/buildDescription.xml", "sources/model_guid.h", "sources/fmi3_functions.c"} <= set(names)
+    assert any(name.startswith("extra/org.fmi-standard.fmi-ls-ref/") for name in names)
+    # the same variables with the same value references as FMI 2.0, and the time
+    two = read_model_description(str(fmi2[model]))
+    same = [(v.name, v.valueReference, v.causality, v.variability) for v in two.modelVariables]
+    three = [(v.name, v.valueReference, v.causality, v.variability) for v in description.modelVariables]
+    assert three[0][0] == "time" and three[0][2] == "independent"
+    assert three[1:] == same
+    assert [u.variable.name for u in description.outputs] == [u.variable.name for u in two.outputs]
+
+
+def test_a_wrong_token_is_refused_with_a_message(fmi3, tmp_path):
+    model = "ToraPlantNative"
+    description = read_model_description(str(fmi3[model]))
+    messages = []
+    fmu = FMU3Slave(guid="{not-this-one}", unzipDirectory=extract(str(fmi3[model]), unzipdir=str(tmp_path)),
+                    modelIdentifier=model, instanceName="wrong")
+    with pytest.raises(Exception, match="instantiate"):
+        fmu.instantiate(loggingOn=True, logMessage=lambda env, status, category, message: messages.append(message))
+    assert any(b"wrong instantiation token" in m for m in messages), messages
+    assert description.instantiationToken != "{not-this-one}"
+
+
+def _start_values(folder: Path) -> dict[str, str]:
+    """The --start-values of the set's README command (name value pairs)."""
+    command = next(line for line in (folder / "README.md").read_text().splitlines() if line.startswith("fmpy simulate"))
+    words = command.split()
+    if "--start-values" not in words:
+        return {}
+    pairs = words[words.index("--start-values") + 1:]
+    pairs = pairs[: next((i for i, w in enumerate(pairs) if w.startswith("--")), len(pairs))]
+    return dict(zip(pairs[::2], pairs[1::2]))
+
+
+def _typed(value: str) -> object:
+    if value.lower() in ("true", "false"):
+        return value.lower() == "true"
+    return float(value)
+
+
+def _reference_sets(model: str) -> list[Path]:
+    return sorted(p.parent for p in (FMU_FOLDER / model / "references").rglob(f"{model}_ref.csv"))
+
+
+@pytest.mark.parametrize("model, folder", [(m, f) for m in MODELS for f in _reference_sets(m)],
+                         ids=lambda x: x if isinstance(x, str) else "/".join(x.parts[-2:]))
+def test_fmi3_reproduces_each_reference_set_to_the_last_bit(fmi3, model, folder):
+    reference = read_csv(str(folder / f"{model}_ref.csv"))
+    inputs = folder / f"{model}_in.csv"
+    result = simulate_fmu(str(fmi3[model]), stop_time=float(reference["time"][-1]), output_interval=0.001,
+                          input=read_csv(str(inputs)) if inputs.exists() else None,
+                          start_values={k: _typed(v) for k, v in _start_values(folder).items()},
+                          output=list(reference.dtype.names[1:]))
+    assert len(result) == len(reference)
+    for name in reference.dtype.names:
+        assert np.array_equal(result[name].astype(float), reference[name].astype(float)), name
+
+
+@pytest.mark.parametrize("step", [0.001, 0.007, 0.05, 0.3])
+def test_fmi3_plant_equals_fmi2_at_steps_with_rejected_substeps(fmi2, fmi3, step):
+    """A torque staircase from a tilted start: at 0.05 s and 0.3 s the integrator
+    rejects substeps, a path the 1 ms loop never takes."""
+    times = np.arange(0.0, 3.0 + step, step)
+    staircase = np.array([(t, 8.0 * np.sin(3.0 * t), 0.5, -1.0) for t in times],
+                         dtype=[("time", float), ("Q1", float), ("Q2", float), ("Q3", float)])
+    runs = [simulate_fmu(str(fmus["ToraPlantNative"]), stop_time=3.0, step_size=step, output_interval=step,
+                         start_values={"q1_0": 0.4, "dq3_0": 0.2}, input=staircase) for fmus in (fmi2, fmi3)]
+    for name in ("q1", "q2", "q3", "dq1", "dq2", "dq3", "ddq1", "ddq2", "ddq3"):
+        assert np.array_equal(runs[0][name], runs[1][name]), name
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_fmu_state_get_set_and_serialize(fmi3, model, tmp_path):
+    description = read_model_description(str(fmi3[model]))
+    outputs = [v.valueReference for v in description.modelVariables
+               if v.causality == "output" and v.type == "Float64"]
+    fmu = FMU3Slave(guid=description.instantiationToken, unzipDirectory=extract(str(fmi3[model]), unzipdir=str(tmp_path)),
+                    modelIdentifier=model, instanceName="state")
+    fmu.instantiate()
+    fmu.enterInitializationMode(startTime=0.0)
+    fmu.exitInitializationMode()
+    t, h = 0.0, 0.001
+    if model == "ToraPlantNative":
+        fmu.setFloat64([v.valueReference for v in description.modelVariables if v.name == "Q1"], [3.0])
+    for _ in range(200):
+        fmu.doStep(t, h)
+        t += h
+    state = fmu.getFMUState()
+    data = fmu.serializeFMUState(state)
+    for _ in range(300):
+        fmu.doStep(t, h)
+        t += h
+    after = fmu.getFloat64(outputs)
+    fmu.setFMUState(state)
+    t = 0.2
+    for _ in range(300):
+        fmu.doStep(t, h)
+        t += h
+    assert fmu.getFloat64(outputs) == after
+    restored = fmu.deserializeFMUState(data)
+    fmu.setFMUState(restored)
+    t = 0.2
+    for _ in range(300):
+        fmu.doStep(t, h)
+        t += h
+    assert fmu.getFloat64(outputs) == after
+    fmu.freeFMUState(state)
+    fmu.freeFMUState(restored)
+    fmu.terminate()
+    fmu.freeInstance()
