@@ -16,7 +16,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.util import read_csv
 from fmpy.validation import validate_fmu
 
-from fmus.native_build import FMU_FOLDER, build_native_plant
+from fmus.native_build import FMU_FOLDER, build_native_plant, load_physics
 from fmus.native_controller import build_native_controller
 from fmus.native_variants import build_native_fmi3
 from tests.helpers import c_compiler
@@ -105,16 +105,31 @@ def test_fmi3_reproduces_each_reference_set_to_the_last_bit(fmi3, model, folder)
 
 
 @pytest.mark.parametrize("step", [0.001, 0.007, 0.05, 0.3])
-def test_fmi3_plant_equals_fmi2_at_steps_with_rejected_substeps(fmi2, fmi3, step):
-    """A torque staircase from a tilted start: at 0.05 s and 0.3 s the integrator
-    rejects substeps, a path the 1 ms loop never takes."""
-    times = np.arange(0.0, 3.0 + step, step)
+def test_fmi3_plant_equals_fmi2_and_python_at_steps_with_rejected_substeps(fmi2, fmi3, step):
+    """A torque staircase from a tilted start, at steps where the Dormand-Prince
+    integrator rejects substeps (asserted on the Python integrator), a path the 1 ms
+    loop never takes: FMI 3.0 = FMI 2.0 = toraplant_physics.py to the last bit."""
+    times = np.arange(0.0, 3.0 + step / 2, step)
     staircase = np.array([(t, 8.0 * np.sin(3.0 * t), 0.5, -1.0) for t in times],
                          dtype=[("time", float), ("Q1", float), ("Q2", float), ("Q3", float)])
-    runs = [simulate_fmu(str(fmus["ToraPlantNative"]), stop_time=3.0, step_size=step, output_interval=step,
-                         start_values={"q1_0": 0.4, "dq3_0": 0.2}, input=staircase) for fmus in (fmi2, fmi3)]
-    for name in ("q1", "q2", "q3", "dq1", "dq2", "dq3", "ddq1", "ddq2", "ddq3"):
+    runs = [simulate_fmu(str(fmus["ToraPlantNative"]), stop_time=float(times[-1]), step_size=step,
+                         output_interval=step, start_values={"q1_0": 0.4, "dq3_0": 0.2}, input=staircase)
+            for fmus in (fmi2, fmi3)]
+    states = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
+    for name in (*states, "ddq1", "ddq2", "ddq3"):
         assert np.array_equal(runs[0][name], runs[1][name]), name
+    physics = load_physics()
+    integrator = physics.DormandPrince45(physics.ToraDynamics(5.0, 1.0, 2.0, 6.0, 9.81), 1e-10, 1e-12)
+    y, python = [0.4, 0.0, 0.0, 0.0, 0.0, 0.2], []
+    for row in staircase[:-1]:
+        python.append(list(y))
+        y = integrator.advance_by(y, step, (row["Q1"], row["Q2"], row["Q3"]), row["time"])
+    python.append(list(y))
+    assert len(runs[1]) == len(python)
+    for i, name in enumerate(states):
+        assert runs[1][name].tolist() == [state[i] for state in python], name
+    if step >= 0.05:
+        assert integrator.rejected > 0
 
 
 @pytest.mark.parametrize("model", MODELS)
