@@ -1,11 +1,12 @@
-"""Every FMI 2.0 call of the native FMUs in every mode, against the standard's state
-machines (FMI 2.0.4, sections 3.2.3 and 4.2.4), each call in a child process of the C
-host tests/data/mode_host_fmi2.c, so that a crash is a failing case: an allowed call
-succeeds without a log line, a forbidden one returns fmi2Error with exactly one log
-line and never crashes.  fmi2Reset restores every start value.
+"""Every FMI call of the native FMUs in every mode, FMI 2.0 and 3.0, against the
+standards' state machines (FMI 2.0.4 sections 3.2.3 and 4.2.4; FMI 3.0 sections 3.2
+and 4.2), each call in a child process of a C host (tests/data/mode_host_fmi2.c,
+mode_host_fmi3.c), so that a crash is a failing case: an allowed call succeeds
+without a log line, a forbidden one returns an error with exactly one log line and
+never crashes.  fmi2Reset and fmi3Reset restore every start value.
 
-STANDARD below is the standard's table, written from the specification; the glue's
-own table (FMI2_CALLS in fmus/native/fmi2_functions.c) must equal it."""
+STANDARD below is each standard's table, written from the specification; the glue's
+own table (FMI2_CALLS, FMI3_CALLS in fmus/native/fmi*_functions.c) must equal it."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 
 from fmus.native_build import COMMON_FOLDER, build_native_plant, find_compiler, fmpy_include_dir
 from fmus.native_controller import build_native_controller
@@ -75,6 +77,57 @@ STANDARD: dict[str, tuple[set[str], set[str]]] = {
     "GetBooleanStatus": ({"step", "terminated"}, CS),
     "GetStringStatus": ({"step", "terminated"}, CS),
 }
+GET3 = ALL
+SET_CONTINUOUS = {"instantiated", "initialization", "event", "continuous", "step"}
+SET_DISCRETE = {"instantiated", "initialization", "event", "step"}
+_TYPES3 = ("Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "Boolean",
+           "String", "Binary")
+#: FMI 3.0: features these FMUs do not offer (clocks, configuration mode, adjoints,
+#: dependencies, scheduled execution) are allowed in no mode.
+STANDARD3: dict[str, tuple[set[str], set[str]]] = {
+    "SetDebugLogging": (ALL, BOTH),
+    "FreeInstance": (ALL, BOTH),
+    "EnterInitializationMode": ({"instantiated"}, BOTH),
+    "ExitInitializationMode": ({"initialization"}, BOTH),
+    "EnterEventMode": ({"continuous"}, ME),
+    "Terminate": ({"event", "continuous", "step"}, BOTH),
+    "Reset": (ALL, BOTH),
+    **{f"Get{t}": (GET3, BOTH) for t in _TYPES3},
+    "GetClock": (set(), BOTH),
+    **{f"Set{t}": (SET_CONTINUOUS if t in ("Float32", "Float64") else SET_DISCRETE, BOTH) for t in _TYPES3},
+    "SetClock": (set(), BOTH),
+    "GetNumberOfVariableDependencies": (set(), BOTH),
+    "GetVariableDependencies": (set(), BOTH),
+    "GetFMUState": (STATES, BOTH),
+    "SetFMUState": (ALL, BOTH),
+    "FreeFMUState": (ALL, BOTH),
+    "SerializedFMUStateSize": (ALL, BOTH),
+    "SerializeFMUState": (ALL, BOTH),
+    "DeserializeFMUState": (ALL, BOTH),
+    "GetDirectionalDerivative": ({"initialization", "event", "continuous", "step", "terminated"}, BOTH),
+    "GetAdjointDerivative": (set(), BOTH),
+    **{name: (set(), BOTH) for name in (
+        "EnterConfigurationMode", "ExitConfigurationMode", "GetIntervalDecimal", "GetIntervalFraction",
+        "GetShiftDecimal", "GetShiftFraction", "SetIntervalDecimal", "SetIntervalFraction", "SetShiftDecimal",
+        "SetShiftFraction", "EvaluateDiscreteStates")},
+    "UpdateDiscreteStates": ({"event"}, ME),
+    "EnterContinuousTimeMode": ({"event"}, ME),
+    "CompletedIntegratorStep": ({"continuous"}, ME),
+    "SetTime": ({"event", "continuous"}, ME),
+    "SetContinuousStates": ({"continuous"}, ME),
+    "GetContinuousStateDerivatives": ({"initialization", "event", "continuous", "terminated"}, ME),
+    "GetEventIndicators": ({"initialization", "event", "continuous", "terminated"}, ME),
+    "GetContinuousStates": ({"initialization", "event", "continuous", "terminated"}, ME),
+    "GetNominalsOfContinuousStates": ({"initialization", "event", "continuous", "terminated"}, ME),
+    "GetNumberOfEventIndicators": (ALL, ME),
+    "GetNumberOfContinuousStates": (ALL, ME),
+    "EnterStepMode": ({"event"}, CS),  # only with event mode, which these FMUs do not have
+    "GetOutputDerivatives": ({"step", "terminated"}, CS),
+    "DoStep": ({"step"}, CS),
+    "ActivateModelPartition": (set(), BOTH),
+}
+TABLES = {"2.0": STANDARD, "3.0": STANDARD3}
+GLUE_FILES = {"2.0": ("fmi2_functions.c", "FMI2_CALLS"), "3.0": ("fmi3_functions.c", "FMI3_CALLS")}
 #: The modes the host reaches, per interface (no call of Model Exchange ends in error mode).
 REACHED = {"cs": ["instantiated", "initialization", "step", "terminated", "error"],
            "me": ["instantiated", "initialization", "event", "continuous", "terminated"]}
@@ -84,108 +137,146 @@ _TOKENS = {"INS": "instantiated", "INI": "initialization", "STP": "step", "TRM":
            "EVT": "event", "CTS": "continuous"}
 
 
-def glue_table() -> dict[str, tuple[set[str], set[str]]]:
-    """FMI2_CALLS of fmi2_functions.c, as STANDARD spells it."""
-    source = (COMMON_FOLDER / "fmi2_functions.c").read_text()
-    block = re.search(r"#define FMI2_CALLS\(X\)((?:[^\n]*\\\n)*[^\n]*)", source).group(1)
+def glue_table(version: str) -> dict[str, tuple[set[str], set[str]]]:
+    """FMIn_CALLS of the version's glue, as STANDARD spells it (its mode macros expanded)."""
+    file, macro = GLUE_FILES[version]
+    source = (COMMON_FOLDER / file).read_text()
+    composites = dict(re.findall(r"#define (ANY|GET|SET_CONTINUOUS|SET_DISCRETE) \(([^)]*)\)", source))
+
+    def modes_of(token: str) -> set[str]:
+        token = token.strip()
+        if token == "NONE":
+            return set()
+        if token in composites:
+            return set().union(*(modes_of(t) for t in composites[token].split("|")))
+        return {_TOKENS[token]}
+
+    block = re.search(rf"#define {macro}\(X\)((?:[^\n]*\\\n)*[^\n]*)", source).group(1)
     table = {}
     for name, modes, interfaces in re.findall(r"X\((\w+), ([^,]+), ([^)]+)\)", block):
-        tokens = {t.strip() for t in modes.split("|")}
-        found = ALL if "ANY" in tokens else {_TOKENS[t] for t in tokens if t != "NONE"}
-        table[name] = (found, {t.strip().lower() for t in interfaces.split("|")})
+        table[name] = (set().union(*(modes_of(t) for t in modes.split("|"))),
+                       {t.strip().lower() for t in interfaces.split("|")})
     return table
 
 
-def test_the_glue_has_the_standards_table():
-    assert glue_table() == STANDARD
+@pytest.mark.parametrize("version", TABLES)
+def test_the_glue_has_the_standards_table(version):
+    assert glue_table(version) == TABLES[version]
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory) -> dict[str, Path]:
-    out = tmp_path_factory.mktemp("native")
-    return {"ToraPlantNative": build_native_plant(out), "SsgfptControllerNative": build_native_controller(out)}
+def fmus(tmp_path_factory) -> dict[tuple[str, str], Path]:
+    """(FMI version, model) -> FMU."""
+    built = {}
+    for version in TABLES:
+        out = tmp_path_factory.mktemp(f"native{version[0]}")
+        built[version, "ToraPlantNative"] = build_native_plant(out, version=version)
+        built[version, "SsgfptControllerNative"] = build_native_controller(out, version=version)
+    return built
 
 
 @pytest.fixture(scope="module")
-def host(tmp_path_factory) -> Path:
-    binary = tmp_path_factory.mktemp("mode_host") / "mode_host_fmi2"
-    command = [*find_compiler(None), "-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{fmpy_include_dir()}",
-               str(DATA / "mode_host_fmi2.c"), "-o", str(binary), "-ldl"]
-    completed = subprocess.run(command, capture_output=True, text=True)
-    assert completed.returncode == 0, completed.stderr
-    return binary
-
-
-def test_the_host_makes_every_call_of_the_table(host):
-    listed = subprocess.run([str(host), "--calls"], capture_output=True, text=True, check=True).stdout.split()
-    assert sorted(listed) == sorted(STANDARD)
-
-
-@pytest.fixture(scope="module")
-def results(fmus, host, tmp_path_factory) -> dict[tuple[str, str], dict[tuple[str, str], list[str]]]:
-    """(model, interface) -> (call, mode) -> the host's words for that case."""
-    found = {}
-    for model, interface in INSTANCES:
-        folder = Path(extract(str(fmus[model]), unzipdir=str(tmp_path_factory.mktemp(model))))
-        description = read_model_description(str(fmus[model]))
-        inputs = [str(v.valueReference) for v in description.modelVariables
-                  if v.causality == "input" and v.type == "Real"]
-        n_states = len(description.derivatives) if interface == "me" else 0
-        completed = subprocess.run(
-            [str(host), str(folder / "binaries" / "linux64" / f"{model}.so"), description.guid, interface,
-             str(n_states), *inputs], capture_output=True, text=True, timeout=300,
-        )
+def hosts(tmp_path_factory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("mode_host")
+    binaries = {}
+    for version in TABLES:
+        binary = folder / f"mode_host_fmi{version[0]}"
+        command = [*find_compiler(None), "-std=c99", "-O1", "-Wall", "-Wextra", "-Werror",
+                   f"-I{fmpy_include_dir()}", str(DATA / f"{binary.name}.c"), "-o", str(binary), "-ldl"]
+        completed = subprocess.run(command, capture_output=True, text=True)
         assert completed.returncode == 0, completed.stderr
-        rows = [line.split(" ", 4) for line in completed.stdout.splitlines()]
-        found[model, interface] = {(row[0], row[1]): row[2:] for row in rows}
+        binaries[version] = binary
+    return binaries
+
+
+@pytest.mark.parametrize("version", TABLES)
+def test_the_host_makes_every_call_of_the_table(hosts, version):
+    listed = subprocess.run([str(hosts[version]), "--calls"], capture_output=True, text=True, check=True).stdout
+    assert sorted(listed.split()) == sorted(TABLES[version])
+
+
+@pytest.fixture(scope="module")
+def results(fmus, hosts, tmp_path_factory) -> dict[tuple[str, str, str], dict[tuple[str, str], list[str]]]:
+    """(version, model, interface) -> (call, mode) -> the host's words for that case."""
+    found = {}
+    for (version, model), fmu in fmus.items():
+        folder = Path(extract(str(fmu), unzipdir=str(tmp_path_factory.mktemp(model))))
+        description = read_model_description(str(fmu))
+        token = description.guid if version == "2.0" else description.instantiationToken
+        platform = "linux64" if version == "2.0" else "x86_64-linux"
+        inputs = [str(v.valueReference) for v in description.modelVariables
+                  if v.causality == "input" and v.type in ("Real", "Float64")]
+        for interface in [i for m, i in INSTANCES if m == model]:
+            n_states = len(description.derivatives) if interface == "me" else 0
+            completed = subprocess.run(
+                [str(hosts[version]), str(folder / "binaries" / platform / f"{model}.so"), token, interface,
+                 str(n_states), *inputs], capture_output=True, text=True, timeout=300,
+            )
+            assert completed.returncode == 0, completed.stderr
+            rows = [line.split(" ", 4) for line in completed.stdout.splitlines()]
+            found[version, model, interface] = {(row[0], row[1]): row[2:] for row in rows}
     return found
 
 
-CASES = [(model, interface, call, mode) for model, interface in INSTANCES for call in STANDARD
-         for mode in REACHED[interface]]
+CASES = [(version, model, interface, call, mode) for version, table in TABLES.items()
+         for model, interface in INSTANCES for call in table for mode in REACHED[interface]]
 
 
-@pytest.mark.parametrize("model, interface, call, mode", CASES,
-                         ids=[f"{m}-{i}-{c}-{mode}" for m, i, c, mode in CASES])
-def test_every_call_in_every_mode(results, model, interface, call, mode):
-    row = results[model, interface][call, mode]
-    assert row[0] not in ("crash", "exit"), f"fmi2{call} in {mode}: {' '.join(row)}"
+@pytest.mark.parametrize("version, model, interface, call, mode", CASES,
+                         ids=[f"fmi{v[0]}-{m}-{i}-{c}-{mode}" for v, m, i, c, mode in CASES])
+def test_every_call_in_every_mode(results, version, model, interface, call, mode):
+    function = f"fmi{version[0]}{call}"
+    row = results[version, model, interface][call, mode]
+    assert row[0] not in ("crash", "exit"), f"{function} in {mode}: {' '.join(row)}"
     status, lines = int(row[0]), int(row[1])
     message = row[2] if len(row) > 2 else ""
-    modes, interfaces = STANDARD[call]
+    modes, interfaces = TABLES[version][call]
     if mode in modes and interface in interfaces:
-        assert status in (0, 1, 2) and lines == 0, f"fmi2{call} in {mode}: status {status}, {message!r}"
+        assert status in (0, 1, 2) and lines == 0, f"{function} in {mode}: status {status}, {message!r}"
     else:
-        assert status == 3 and lines == 1, f"fmi2{call} in {mode}: status {status}, {lines} log lines"
-        assert f"fmi2{call} must not be called in" in message
+        assert status == 3 and lines == 1, f"{function} in {mode}: status {status}, {lines} log lines"
+        assert f"{function} must not be called in" in message
 
 
 def _changed(variable) -> object:
     """A value other than the start value, of the variable's type."""
     if variable.type == "Boolean":
         return variable.start not in ("true", "1", True)
-    if variable.type == "Integer":
+    if variable.type in ("Integer", "Int32"):
         return int(variable.start or 0) + 2
     start = float(variable.start or 0.0)
     return start * 1.4 if start else 0.25
 
 
+@pytest.mark.parametrize("version", TABLES)
 @pytest.mark.parametrize("model", ["ToraPlantNative", "SsgfptControllerNative"])
-def test_reset_restores_every_start_value(fmus, tmp_path, model):
-    description = read_model_description(str(fmus[model]))
-    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmus[model]), unzipdir=str(tmp_path)),
-                    modelIdentifier=model, instanceName="reset")
-    access = {"Real": (fmu.getReal, fmu.setReal), "Integer": (fmu.getInteger, fmu.setInteger),
-              "Boolean": (fmu.getBoolean, fmu.setBoolean)}
-    variables = description.modelVariables
+def test_reset_restores_every_start_value(fmus, tmp_path, model, version):
+    description = read_model_description(str(fmus[version, model]))
+    folder = extract(str(fmus[version, model]), unzipdir=str(tmp_path))
+    if version == "2.0":
+        fmu = FMU2Slave(guid=description.guid, unzipDirectory=folder, modelIdentifier=model, instanceName="reset")
+        access = {"Real": (fmu.getReal, fmu.setReal), "Integer": (fmu.getInteger, fmu.setInteger),
+                  "Boolean": (fmu.getBoolean, fmu.setBoolean)}
+    else:
+        fmu = FMU3Slave(guid=description.instantiationToken, unzipDirectory=folder, modelIdentifier=model,
+                        instanceName="reset")
+        access = {"Float64": (fmu.getFloat64, fmu.setFloat64), "Int32": (fmu.getInt32, fmu.setInt32),
+                  "Boolean": (fmu.getBoolean, fmu.setBoolean)}
+    variables = [v for v in description.modelVariables if v.causality != "independent"]
     settable = [v for v in variables if v.causality in ("parameter", "input")]
 
     def read(selection) -> dict[str, object]:
         return {v.name: access[v.type][0]([v.valueReference])[0] for v in selection}
 
+    def initialize() -> None:
+        if version == "2.0":
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+        else:
+            fmu.enterInitializationMode(startTime=0.0)
+
     fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
+    initialize()
     fresh = read(variables)
     altered = {v.name: _changed(v) for v in settable}
     for v in settable:
@@ -194,17 +285,15 @@ def test_reset_restores_every_start_value(fmus, tmp_path, model):
     try:  # the altered set may be refused; the reset must undo it either way
         fmu.exitInitializationMode()
         for k in range(3):
-            fmu.doStep(currentCommunicationPoint=k * 0.001, communicationStepSize=0.001)
+            fmu.doStep(k * 0.001, 0.001)
     except FMICallException:
         pass
     fmu.reset()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
+    initialize()
     assert read(variables) == fresh
-    starts = {v.name: _typed_start(v) for v in settable}
-    assert read(settable) == starts
+    assert read(settable) == {v.name: _typed_start(v) for v in settable}
     fmu.exitInitializationMode()
-    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    fmu.doStep(0.0, 0.001)
     fmu.terminate()
     fmu.freeInstance()
 
@@ -212,6 +301,6 @@ def test_reset_restores_every_start_value(fmus, tmp_path, model):
 def _typed_start(variable) -> object:
     if variable.type == "Boolean":
         return variable.start in ("true", "1", True)
-    if variable.type == "Integer":
+    if variable.type in ("Integer", "Int32"):
         return int(variable.start)
     return float(variable.start)
