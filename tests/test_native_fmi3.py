@@ -21,7 +21,9 @@ from fmus.native_controller import build_native_controller
 from fmus.native_variants import build_native_fmi3
 from tests.helpers import c_compiler
 
-pytestmark = pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs")
+# They build native FMUs: the integration tier (see tests/conftest.py).
+pytestmark = [pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs"),
+              pytest.mark.integration, pytest.mark.fmu_build]
 MODELS = ["ToraPlantNative", "SsgfptControllerNative"]
 
 

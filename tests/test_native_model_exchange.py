@@ -24,7 +24,9 @@ from fmus.native_build import FMU_FOLDER, build_native_plant
 from fmus.native_variants import hold_inputs
 from tests.helpers import c_compiler
 
-pytestmark = pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs")
+# They build native FMUs: the integration tier (see tests/conftest.py).
+pytestmark = [pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs"),
+              pytest.mark.integration, pytest.mark.fmu_build]
 MODEL = "ToraPlantNative"
 STATES = ["q1", "q2", "q3", "dq1", "dq2", "dq3"]
 REFERENCE = FMU_FOLDER / MODEL / "references" / "independent" / "adaptive"

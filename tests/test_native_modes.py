@@ -24,7 +24,9 @@ from fmus.native_build import COMMON_FOLDER, build_native_plant, find_compiler, 
 from fmus.native_controller import build_native_controller
 from tests.helpers import c_compiler
 
-pytestmark = pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs")
+# They build native FMUs: the integration tier (see tests/conftest.py).
+pytestmark = [pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs"),
+              pytest.mark.integration, pytest.mark.fmu_build]
 
 DATA = Path(__file__).resolve().parent / "data"
 ALL = {"instantiated", "initialization", "step", "terminated", "error", "event", "continuous"}
