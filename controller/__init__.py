@@ -5,6 +5,7 @@ Everything in this package uses the standard library only and relative imports, 
 the controller FMU can ship it under a module name of its own.
 """
 
+from . import interface
 from .compromise import CompromiseLaw, CompromiseResult, CompromiseTarget
 from .inverse_models import ApproximateModel
 from .law import ControlLaw, CycleResult, InputError
@@ -29,4 +30,5 @@ __all__ = [
     "SinusoidalMotion",
     "Ssgfpt",
     "desired_acceleration",
+    "interface",
 ]

@@ -5,7 +5,7 @@ A thin shell: the control law is the ``controller`` package of tora-cosim, shipp
 this FMU as ``ssgfptcontroller_law``.
 """
 
-from ssgfptcontroller_law import ControlLaw, ControllerParameters, CycleResult, Ssgfpt
+from ssgfptcontroller_law import ControlLaw, ControllerParameters, CycleResult, Ssgfpt, interface
 from ssgfptcontroller_support import (
     Boolean,
     CommunicationGrid,
@@ -22,47 +22,31 @@ from ssgfptcontroller_support import (
     register_signals,
 )
 
-INPUTS = [
-    ("q1", Real, "measured beam angle", "rad", 0.0),
-    ("q2", Real, "measured dial angle", "rad", 0.0),
-    ("q3", Real, "measured cart position", "m", 0.0),
-    ("dq1", Real, "measured beam angular velocity", "rad/s", 0.0),
-    ("dq2", Real, "measured dial angular velocity", "rad/s", 0.0),
-    ("dq3", Real, "measured cart velocity", "m/s", 0.0),
-    ("ddq1", Real, "observed beam angular acceleration (the response)", "rad/s2", 0.0),
-    ("ddq2", Real, "observed dial angular acceleration (the response)", "rad/s2", 0.0),
-    ("ddq3", Real, "observed cart acceleration (the response)", "m/s2", 0.0),
-]
-OUTPUTS = [
-    ("Q1", Real, "control torque, held over the step", "N.m", 0.0),
-    ("active_axis", Integer, "axis controlled in this cycle (1: q1, 2: q2, 3: q3)", "", 1),
-    ("adaptivity_on", Boolean, "the SSGFPT deformation was applied in this cycle", "", False),
-    ("qN1", Real, "nominal q1 at the cycle time", "rad", 0.0),
-    ("qN2", Real, "nominal q2 at the cycle time", "rad", 0.0),
-    ("qN3", Real, "nominal q3 at the cycle time", "m", 0.0),
-    ("ddq_des", Real, "desired acceleration of the active axis, eq. (8c)", "", 0.0),
-    ("ddq_deformed", Real, "deformed input r_k of eq. (2)", "", 0.0),
-    ("contraction", Real, "observed contraction of the SSGFPT iteration (0: no estimate this cycle)", "", 0.0),
-]
+# The interface is declared once, in the law's package (controller/interface.py), for
+# this FMU and for SsgfptControllerNative.fmu alike.
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
+INPUTS = [(name, _TYPES[kind], text, unit, start) for name, kind, text, unit, start in interface.INPUTS]
+OUTPUTS = [(name, _TYPES[kind], text, unit, start) for name, kind, text, unit, start in interface.OUTPUTS]
+(_X_STAR_NAME, _X_STAR_TYPE, _X_STAR_TEXT, _X_STAR_UNIT), = interface.CALCULATED
 
 
 class SsgfptController(ControllerCycles, FastRealAccess, Fmi2Slave):
     """Measurements of q, q', q'' in; one torque Q1 for three coordinates out."""
 
     author = "tora-cosim"
-    description = "SSGFPT adaptive controller with rotary time-sharing, Tar, Bito, Rudas (2016)"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=0.001)
+    description = interface.DESCRIPTION
+    default_experiment = DefaultExperiment(**interface.DEFAULT_EXPERIMENT)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         register_parameters(self, ControllerParameters, setter_hook=self._retune)
         self.x_star = Ssgfpt(self.Kc, self.Dc, self.Jc).x_star
         self.register_variable(
-            Real(
-                "x_star",
+            _TYPES[_X_STAR_TYPE](
+                _X_STAR_NAME,
                 causality=Fmi2Causality.calculatedParameter,
                 variability=Fmi2Variability.fixed,
-                description=describe("fixed point of the SSGFPT map F, from Kc, Dc, Jc", ""),
+                description=describe(_X_STAR_TEXT, _X_STAR_UNIT),
             )
         )
         register_signals(self, Fmi2Causality.input, INPUTS)
