@@ -12,11 +12,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("controller", "fmus", "orchestrator")
-#: The generic co-simulation core: everything in orchestrator/ but the application
-#: sub-package and the API facade that re-exports it.
-CORE = {"orchestrator", "orchestrator.check", "orchestrator.fmu_slave", "orchestrator.master",
-        "orchestrator.observers", "orchestrator.protocol", "orchestrator.session", "orchestrator.ssp",
-        "orchestrator.stepper"}
+#: The application: the controller, the FMUs, the TORA sub-package and the API facade
+#: that re-exports it.  Everything else in orchestrator/ is the generic core.
 APPLICATION = ("controller", "fmus", "orchestrator.tora", "orchestrator.api")
 MAX_LINES = 600
 
@@ -62,12 +59,19 @@ def graph() -> dict[str, set[str]]:
     return {name: _imports(name, path, set(modules)) for name, path in modules.items()}
 
 
+def _core(modules) -> set[str]:
+    """orchestrator and its modules, less the application's."""
+    return {m for m in modules if (m == "orchestrator" or m.startswith("orchestrator."))
+            and not any(m == a or m.startswith(a + ".") for a in APPLICATION)}
+
+
 def test_the_core_never_imports_the_application(graph):
-    assert CORE <= set(graph), "a core module was renamed: update CORE"
+    core = _core(graph)
+    assert {"orchestrator.master", "orchestrator.fmu_slave", "orchestrator.ssp"} <= core
     offending = {
         module: sorted(t for t in targets if t.startswith(APPLICATION))
         for module, targets in graph.items()
-        if module in CORE
+        if module in core
     }
     assert not any(offending.values()), offending
 
