@@ -126,6 +126,7 @@ def build_closed_loop(
     parameter_set: str | None = None,
     readme: Path | None = None,
     description: str = "",
+    fmi_version: str = "2.0",
 ) -> Path:
     """Write ``<model_name>.fmu`` to out_dir from the system's FMUs and connections.
 
@@ -139,6 +140,7 @@ def build_closed_loop(
         CoSimulation,
         DefaultExperiment,
         ModelDescription,
+        ModelVariable,
         Unknown,
         write_model_description,
     )
@@ -187,7 +189,7 @@ def build_closed_loop(
     unknowns = [v for v in variables if v.causality == "output" or v.causality == "calculatedParameter"]
     description_text = description or f"{system.name} as one FMU (fmpy container, fixed step {system.step_size!r} s)"
     model_description = ModelDescription(
-        fmiVersion="2.0",
+        fmiVersion=fmi_version,
         modelName=model_name,
         instantiationToken=token,
         description=description_text,
@@ -207,9 +209,14 @@ def build_closed_loop(
     model_description.initialUnknowns = [Unknown(variable=v) for v in unknowns]
     # The library reads value reference 0 as its time and i as container.json's
     # variables[i - 1] (in the order of the mappings).  FMI 2 needs no time variable,
-    # and the FMI Library (libcosim) refuses one without a start value, so there is none.
+    # and the FMI Library (libcosim) refuses one without a start value, so there is none;
+    # FMI 3 wants its independent variable.
     for reference, variable in enumerate(variables, start=1):
         variable.valueReference = reference
+    if fmi_version != "2.0":
+        time = ModelVariable(name="time", causality="independent", variability="continuous", type="Float64",
+                             valueReference=0, description="Simulation time")
+        model_description.modelVariables = [time, *variables]
     configuration = Configuration(
         parallelDoStep=False,  # pythonfmu FMUs share one interpreter
         modelDescription=model_description,
@@ -231,8 +238,10 @@ def build_closed_loop(
                 nested.extractall(stage / "resources" / component.filename.stem, members)
         write_model_description(model_description, stage / "modelDescription.xml")
         write_configuration(configuration, stage / "resources" / "container.json")
-        map_fmi2_type_names(stage / "resources" / "container.json", library)
-        binary = stage / "binaries" / FMI2_PLATFORM / f"{CONTAINER_IDENTIFIER}.so"
+        if fmi_version == "2.0":  # (FMI 3 components have the FMI 3 type names already)
+            map_fmi2_type_names(stage / "resources" / "container.json", library)
+        platform = FMI2_PLATFORM if fmi_version == "2.0" else CONTAINER_LIBRARY.parent.name
+        binary = stage / "binaries" / platform / f"{CONTAINER_IDENTIFIER}.so"
         binary.parent.mkdir(parents=True)
         shutil.copyfile(library, binary)
         if readme is not None and Path(readme).exists():
@@ -247,11 +256,13 @@ def build_closed_loop(
 
 
 
-def build_system_fmu(system, out_dir: Path, parameter_set: str | None = None) -> Path:
-    """``<system.name>.fmu`` with the readme and reference sets of ``fmus/<system.name>/``."""
+def build_system_fmu(system, out_dir: Path, parameter_set: str | None = None, fmi_version: str = "2.0") -> Path:
+    """``<system.name>.fmu`` with the readme and reference sets of ``fmus/<system.name>/``
+    (an FMI 3.0 container for FMI 3.0 components with ``fmi_version="3.0"``)."""
     from .build import FMU_FOLDER
     from .reference_sets import add_reference_sets
 
     folder = FMU_FOLDER / system.name
-    fmu = build_closed_loop(system, out_dir, system.name, parameter_set, readme=folder / "README.md")
+    fmu = build_closed_loop(system, out_dir, system.name, parameter_set, readme=folder / "README.md",
+                            fmi_version=fmi_version)
     return add_reference_sets(fmu, folder)

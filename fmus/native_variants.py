@@ -3,9 +3,8 @@ fmus/build.py), ``build/fmi3/`` the FMI 3.0 co-simulation (and, for the plant, M
 Exchange) variants of the same models, with the same names, variables and value
 references, and the same reference sets (``extra/org.fmi-standard.fmi-ls-ref/``).
 
-The FMI 3.0 closed loop is not built: fmpy's container (0.3.32) writes FMI 2.0
-model descriptions only (``fmus/closed_loop.py``), so the plant and the controller
-ship alone; docs/fmus.md says how to couple them.
+The FMI 3.0 closed loop (``build/fmi3/ToraClosedLoopNative.fmu``, fmpy's container
+around these two) is built by orchestrator/tora/system.py with fmus/closed_loop.py.
 """
 
 from __future__ import annotations

@@ -173,3 +173,28 @@ def test_fmu_state_get_set_and_serialize(fmi3, model, tmp_path):
     fmu.freeFMUState(restored)
     fmu.terminate()
     fmu.freeInstance()
+
+
+def test_every_fmi3_fmu_of_the_build_is_valid(built):
+    fmus = sorted((built / "fmi3").glob("*.fmu"))
+    assert [p.name for p in fmus] == ["SsgfptControllerNative.fmu", "ToraClosedLoopNative.fmu", "ToraPlantNative.fmu"]
+    for fmu in fmus:
+        assert validate_fmu(str(fmu)) == [], fmu.name
+        assert read_model_description(str(fmu)).fmiVersion == "3.0"
+
+
+def test_the_fmi3_closed_loop_gives_the_jacobi_run_bit_for_bit(built, tmp_path):
+    """fmpy's container around the FMI 3.0 plant and controller = tora-cosim run of the
+    native system (FMI 2.0 FMUs), Jacobi with the Jacobi parameter set."""
+    from tests.fmpy_cli import column_differences, read_result, run_program
+
+    fmu = built / "fmi3" / "ToraClosedLoopNative.fmu"
+    run_program(f"fmpy simulate {fmu} --stop-time 5 --output-interval 0.001 --output-file r.csv", tmp_path)
+    run_program(f"tora-cosim run --system {built / 'ToraClosedLoopNative.ssp'} --algorithm jacobi "
+                "--parameter-set jacobi --stop-time 5 --output j.csv --no-progress", tmp_path)
+    fmu_run, master_run = read_result(tmp_path / "r.csv"), read_result(tmp_path / "j.csv")
+    assert len(fmu_run) == 5001
+    differences = column_differences(fmu_run, master_run)
+    outputs = {v.name for v in read_model_description(str(fmu)).modelVariables if v.causality == "output"}
+    assert set(differences) == outputs
+    assert max(differences.values()) == 0.0, {c: d for c, d in differences.items() if d}

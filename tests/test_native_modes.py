@@ -306,3 +306,11 @@ def _typed_start(variable) -> object:
     if variable.type in ("Integer", "Int32"):
         return int(variable.start)
     return float(variable.start)
+
+
+def test_the_log_categories_of_the_binary_are_those_of_the_model_descriptions():
+    from fmus.native_description import LOG_CATEGORIES
+
+    source = (COMMON_FOLDER / "instance.c").read_text()
+    block = re.search(r"LOG_CATEGORIES\[\] = \{([^}]*)\}", source).group(1)
+    assert re.findall(r'"(\w+)"', block) == list(LOG_CATEGORIES)

@@ -50,6 +50,7 @@ def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True)
     present), ToraClosedLoopNative.ssp: the same system of the native FMUs, and their
     FMI 3.0 variants in ``fmi3/`` (fmus/native_variants.py)."""
     from fmus.build import build_all
+    from fmus.closed_loop import build_system_fmu
     from fmus.native_variants import FMI3_FOLDER, build_native_fmi3
 
     out_dir = Path(out_dir)
@@ -57,7 +58,9 @@ def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True)
     native_system = out_dir / NATIVE_SYSTEM_FILE
     if all(model in fmus for model in NATIVE_INSTANCE_OF_MODEL):
         write_closed_loop(native_system, "ToraClosedLoopNative", fmus, NATIVE_INSTANCE_OF_MODEL)
-        build_native_fmi3(out_dir / FMI3_FOLDER)
+        fmi3 = build_native_fmi3(out_dir / FMI3_FOLDER)
+        system = closed_loop_system("ToraClosedLoopNative", fmi3, NATIVE_INSTANCE_OF_MODEL)
+        build_system_fmu(system, out_dir / FMI3_FOLDER, JACOBI_PARAMETER_SET, fmi_version="3.0")
     elif native:
         native_system.unlink(missing_ok=True)  # it would name FMUs of an earlier build
         native_system.with_suffix(".fmu").unlink(missing_ok=True)
@@ -70,9 +73,18 @@ def write_closed_loop(path: Path, name: str, fmus: dict[str, Path], instance_of_
     """Write the closed loop of these FMUs (model name -> file; model -> instance, in
     stepping order) with the default experiment and the Jacobi parameter set, and
     the same system as one FMU beside it (``fmus/closed_loop.py``)."""
-    from fmpy import read_model_description
-
     from fmus.closed_loop import build_system_fmu
+
+    system = closed_loop_system(name, fmus, instance_of_model)
+    ssp = write_ssp(path, system)
+    # The same system as one FMU (<name>.fmu); the container steps Jacobi-like.
+    build_system_fmu(system, path.parent, JACOBI_PARAMETER_SET)
+    return ssp
+
+
+def closed_loop_system(name: str, fmus: dict[str, Path], instance_of_model: dict[str, str]) -> SystemSpec:
+    """The closed loop of these FMUs with the default experiment and the Jacobi parameter set."""
+    from fmpy import read_model_description
 
     connections = closed_loop_connections()
     components = []
@@ -93,10 +105,7 @@ def write_closed_loop(path: Path, name: str, fmus: dict[str, Path], instance_of_
         # and our master apply it only when asked by name (docs/other-tools.md).
         default_parameter_set=JACOBI_PARAMETER_SET,
     )
-    ssp = write_ssp(path, system)
-    # The same system as one FMU (<name>.fmu); the container steps Jacobi-like.
-    build_system_fmu(system, path.parent, JACOBI_PARAMETER_SET)
-    return ssp
+    return system
 
 
 #: ``--system native``: the all-native system (both FMUs in C) of the user cache.
