@@ -4,7 +4,7 @@ allowed call succeeds, a forbidden one returns fmi2Error after exactly one messa
 (with a category) and never a crash.  The calls run in a child process
 (tests/data/fmi2_mode_calls.py), so a crash fails a test instead of killing pytest.
 
-The table here is written from the standard, not read from the loader shim's."""
+The table is the one written from the standard for the native FMUs, not the loader shim's."""
 
 from __future__ import annotations
 
@@ -17,32 +17,20 @@ from pathlib import Path
 
 import pytest
 
+from tests.test_native_modes import STANDARD
+
 DATA = Path(__file__).resolve().parent / "data"
 PYTHONFMU_MODELS = ["ToraPlant", "SsgfptController", "CompromiseController"]
 MODES = ["instantiated", "initialization", "step", "terminated", "error"]
-EVERY = set(MODES)
-AFTER_INITIALIZATION = {"initialization", "step", "terminated", "error"}
-#: Where the standard allows each call (a synchronous slave: no step in progress, and a
-#: failed step is fmi2Error, so "step failed" does not occur).
-ALLOWED = {
-    "SetDebugLogging": EVERY,
-    "SetupExperiment": {"instantiated"},
-    "EnterInitializationMode": {"instantiated"},
-    "ExitInitializationMode": {"initialization"},
-    "Terminate": {"step"},
-    "Reset": EVERY,
-    **{f"Get{kind}": AFTER_INITIALIZATION for kind in ("Real", "Integer", "Boolean", "String")},
-    **{f"Set{kind}": {"instantiated", "initialization", "step"} for kind in ("Real", "Integer", "Boolean", "String")},
-    **{name: EVERY for name in ("GetFMUstate", "SetFMUstate", "FreeFMUstate", "SerializedFMUstateSize")},
-    "GetDirectionalDerivative": AFTER_INITIALIZATION,
-    "SetRealInputDerivatives": {"instantiated", "initialization", "step"},
-    "GetRealOutputDerivatives": {"step", "terminated", "error"},
-    "DoStep": {"step"},
-    "CancelStep": set(),  # only while an asynchronous step is pending
-    "GetStatus": {"step", "terminated"},
-    "GetRealStatus": {"step", "terminated"},
-    "FreeInstance": EVERY,
-}
+#: Where the standard allows each co-simulation call (the table of tests/test_native_modes.py,
+#: written from the specification), in the modes a synchronous slave reaches: no step in
+#: progress, and a failed step is fmi2Error, so "step failed" does not occur.
+ALLOWED = {call: modes & set(MODES) for call, (modes, interfaces) in STANDARD.items() if "cs" in interfaces}
+CALLS = ["SetDebugLogging", "SetupExperiment", "EnterInitializationMode", "ExitInitializationMode", "Terminate", "Reset",
+         "GetReal", "GetInteger", "GetBoolean", "GetString", "SetReal", "SetInteger", "SetBoolean", "SetString",
+         "GetFMUstate", "SetFMUstate", "FreeFMUstate", "SerializedFMUstateSize", "GetDirectionalDerivative",
+         "SetRealInputDerivatives", "GetRealOutputDerivatives", "DoStep", "CancelStep", "GetStatus", "GetRealStatus",
+         "FreeInstance"]
 #: Allowed by the mode, but the FMUs declare no such capability (no directional
 #: derivatives, canInterpolateInputs="false", maxOutputDerivativeOrder 0) and no step is
 #: ever pending: an error with one message, like a forbidden call.
@@ -63,7 +51,7 @@ def outcomes(request, built, tmp_path_factory) -> tuple[str, dict[tuple[str, str
     for line in completed.stdout.splitlines():
         entry = json.loads(line)
         results[entry["mode"], entry["call"]] = entry
-    assert set(results) == {(mode, call) for mode in MODES for call in ALLOWED}, "a call is missing"
+    assert set(results) == {(mode, call) for mode in MODES for call in CALLS}, "a call is missing"
     return model, results
 
 
@@ -71,8 +59,8 @@ def outcomes(request, built, tmp_path_factory) -> tuple[str, dict[tuple[str, str
 def test_each_call_is_answered_as_the_standard_says_in_each_mode(outcomes, mode):
     model, results = outcomes
     wrong = []
-    for call, allowed in ALLOWED.items():
-        entry = results[mode, call]
+    for call in CALLS:
+        allowed, entry = ALLOWED[call], results[mode, call]
         messages = entry["messages"]
         if call == "FreeInstance":
             ok = entry["status"] is None or entry["status"] >= 0

@@ -176,9 +176,11 @@ static int load_runtime(char *problem, size_t size)
 #define MODES_Get (MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED | MODE_ERROR)
 #define MODES_Set (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE)
 #define MODES_FMUstate LIVE
-#define MODES_GetDirectionalDerivative MODES_Get
+/* FMI 2.0.4, 2.1.3 on fmi2Error: a state to restore must have been taken "in non-erroneous state". */
+#define MODES_GetFMUstate (LIVE & ~MODE_ERROR)
+#define MODES_GetDirectionalDerivative (MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED)
 #define MODES_SetRealInputDerivatives (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE)
-#define MODES_GetRealOutputDerivatives (MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED | MODE_ERROR)
+#define MODES_GetRealOutputDerivatives (MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED)
 #define MODES_DoStep MODE_STEP_COMPLETE
 #define MODES_CancelStep 0 /* only while an asynchronous step is in progress: never here */
 #define MODES_Status (MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED)
@@ -417,7 +419,7 @@ static fmi2Status remember(ShimInstance *s, fmi2Status status, fmi2FMUstate stat
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    ADMIT(c, GetFMUstate, MODES_FMUstate)
+    ADMIT(c, GetFMUstate, MODES_GetFMUstate)
     if (state == NULL)
         return settle(s, real_GetFMUstate(s->real, state));
     return remember(s, real_GetFMUstate(s->real, state), *state, s->mode);

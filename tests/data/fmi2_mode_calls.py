@@ -74,16 +74,9 @@ def refs(*values: int):
     return (c_uint * len(values))(*values)
 
 
-def state_call(fmu: Fmu, c, then):
-    state = c_void_p()
-    status = fmu.GetFMUstate(c_void_p(c), byref(state))
-    assert status == 0, f"fmi2GetFMUstate returned {status}"
-    MESSAGES.clear()
-    return then(state)
-
-
-def calls(fmu: Fmu, t: float) -> dict:
-    """Each call, as a function of the instance handle (arguments as a host would pass)."""
+def calls(fmu: Fmu, t: float, state: c_void_p | None = None) -> dict:
+    """Each call, as a function of the instance handle (arguments as a host would pass);
+    ``state`` is an FMU state the instance took right after its instantiation."""
     out = reals(0.0)
     none = refs()
     return {
@@ -102,11 +95,10 @@ def calls(fmu: Fmu, t: float) -> dict:
         "SetInteger": lambda c: fmu.SetInteger(c_void_p(c), none, c_size_t(0), (c_int * 1)()),
         "SetBoolean": lambda c: fmu.SetBoolean(c_void_p(c), none, c_size_t(0), (c_int * 1)()),
         "SetString": lambda c: fmu.SetString(c_void_p(c), none, c_size_t(0), (c_char_p * 1)()),
-        "GetFMUstate": lambda c: state_call(fmu, c, lambda s: 0),
-        "SetFMUstate": lambda c: state_call(fmu, c, lambda s: fmu.SetFMUstate(c_void_p(c), s)),
-        "FreeFMUstate": lambda c: state_call(fmu, c, lambda s: fmu.FreeFMUstate(c_void_p(c), byref(s))),
-        "SerializedFMUstateSize": lambda c: state_call(
-            fmu, c, lambda s: fmu.SerializedFMUstateSize(c_void_p(c), s, byref(c_size_t()))),
+        "GetFMUstate": lambda c: fmu.GetFMUstate(c_void_p(c), byref(c_void_p())),
+        "SetFMUstate": lambda c: fmu.SetFMUstate(c_void_p(c), state),
+        "FreeFMUstate": lambda c: fmu.FreeFMUstate(c_void_p(c), byref(state)),
+        "SerializedFMUstateSize": lambda c: fmu.SerializedFMUstateSize(c_void_p(c), state, byref(c_size_t())),
         "GetDirectionalDerivative": lambda c: fmu.GetDirectionalDerivative(
             c_void_p(c), refs(fmu.output), c_size_t(1), refs(fmu.input), c_size_t(1), reals(1.0), out),
         "SetRealInputDerivatives": lambda c: fmu.SetRealInputDerivatives(
@@ -121,10 +113,13 @@ def calls(fmu: Fmu, t: float) -> dict:
     }
 
 
-def bring_to(fmu: Fmu, mode: str) -> tuple[int, float]:
-    """A fresh instance in ``mode`` (each step of the way must succeed) and its time."""
+def bring_to(fmu: Fmu, mode: str) -> tuple[int, float, c_void_p]:
+    """A fresh instance in ``mode`` (each step of the way must succeed), its time, and
+    the FMU state it took when instantiated (a state to restore is taken before an error)."""
     c = fmu.lib.fmi2Instantiate(b"probe", 1, fmu.guid, fmu.resources, byref(CALLBACKS), 0, 0)
     assert c, f"fmi2Instantiate returned NULL: {MESSAGES}"
+    state = c_void_p()
+    assert fmu.GetFMUstate(c_void_p(c), byref(state)) == 0, f"fmi2GetFMUstate after instantiation: {MESSAGES}"
     path = {
         "instantiated": [],
         "initialization": ["SetupExperiment", "EnterInitializationMode"],
@@ -143,16 +138,16 @@ def bring_to(fmu: Fmu, mode: str) -> tuple[int, float]:
         else:
             status = calls(fmu, 0.0)[name](c)
         assert status == 0, f"{name} on the way to {mode} returned {status}: {MESSAGES}"
-    return c, 0.001 if "DoStep" in path else 0.0
+    return c, 0.001 if "DoStep" in path else 0.0, state
 
 
 def main() -> int:
     fmu = Fmu(Path(sys.argv[1]).resolve())
     for mode in sys.argv[2:]:
         for name in calls(fmu, 0.0):
-            c, t = bring_to(fmu, mode)
+            c, t, state = bring_to(fmu, mode)
             MESSAGES.clear()
-            status = calls(fmu, t)[name](c)
+            status = calls(fmu, t, state)[name](c)
             print(json.dumps({"mode": mode, "call": name, "status": status, "messages": list(MESSAGES)}), flush=True)
             if name != "FreeInstance":
                 fmu.lib.fmi2FreeInstance(c_void_p(c))
