@@ -206,7 +206,7 @@ def test_standalone_response_agrees_with_the_python_plant(native_fmu, built):
     assert np.array_equal(native["time"], python["time"])
     differences = {name: float(np.max(np.abs(native[name] - python[name]))) for name in OUTPUTS}
     print("standalone max |native - python|:", differences)
-    assert max(differences.values()) <= 1e-12, differences
+    assert max(differences.values()) == 0.0, differences  # the C file promises the last bit
     assert abs(native["q1"][-1]) > 0.1
 
 
@@ -240,7 +240,7 @@ def test_closed_loop_agrees_with_the_python_plant(native_fmu, built, algorithm, 
     difference = (native - python).abs().max()
     print(f"closed loop ({algorithm}) max |native - python|: {difference.max()!r}")
     print(difference[difference > 0].to_dict())
-    assert difference.max() <= 1e-9, difference[difference > 1e-9]
+    assert difference.max() == 0.0, difference[difference > 0]
     assert native["plant.q1"].abs().max() > 0.1  # it really moved
 
 
@@ -375,7 +375,7 @@ def test_communication_points_snap_to_the_grid_like_the_python_plant(slave, buil
             by_sum.step(times[k], float(steps[k]))
             python.step(times[k], float(steps[k]))
         assert by_sum.get(*OUTPUTS) == by_count.get(*OUTPUTS)
-        assert np.max(np.abs(np.subtract(by_sum.get(*OUTPUTS), python.get(*OUTPUTS)))) <= 1e-12
+        assert by_sum.get(*OUTPUTS) == python.get(*OUTPUTS)
     finally:
         python.free()
 
