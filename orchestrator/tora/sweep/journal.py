@@ -16,7 +16,12 @@ LOG = logging.getLogger("tora_cosim.sweep")
 
 
 def read_journal(out_dir: Path) -> dict[str, dict]:
-    """key -> the last row written for it (a torn last line is skipped)."""
+    """key -> its row: the last ok row written for it, else its last row (a torn last
+    line is skipped).
+
+    A run is a deterministic function of its key, so once a row of it is ok, a later
+    failed row (a timeout, a lost worker, journals of two folders appended) does not
+    undo that result: in any order of its rows, a run is redone only if none is ok."""
     rows: dict[str, dict] = {}
     journal = out_dir / JOURNAL
     if journal.exists():
@@ -26,7 +31,7 @@ def read_journal(out_dir: Path) -> dict[str, dict]:
                 row = _journal_row(line)
                 if row is None:
                     skipped.append(number)
-                else:
+                elif row.get("status") == "ok" or rows.get(row["key"], {}).get("status") != "ok":
                     rows[row["key"]] = row
         if skipped:
             LOG.warning("%s: %d damaged or incomplete line(s) ignored (first: line %d); those runs are redone",
