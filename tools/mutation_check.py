@@ -38,9 +38,19 @@ DEFAULT_TESTS = (
     "tests/test_schedule.py",
     "tests/test_tracking_and_models.py",
     "tests/test_plant_physics.py",
+    "tests/test_step_control.py",
+    "tests/test_check_boundary.py",
+    "tests/test_claims_verdicts.py",
     "tests/test_csv_output.py",
     "tests/test_closed_loop.py",
     "tests/test_stepper.py",
+)
+#: The C plant against the Python one at coarse steps (builds the FMUs: ~20 s a run).
+NATIVE_TESTS = ("tests/test_native_bit_identity.py",)
+#: The journal's unit tests (the module's sweep tests build the FMUs).
+JOURNAL_TESTS = (
+    "tests/test_sweep_resume.py::test_an_ok_row_wins_over_failed_rows_in_either_order",
+    "tests/test_sweep_resume.py::test_a_torn_ok_line_does_not_count_as_ok",
 )
 
 
@@ -51,6 +61,7 @@ class Mutant:
     old: str
     new: str
     why: str
+    tests: tuple[str, ...] = ()  # the tests for this mutant instead of DEFAULT_TESTS (fast ones that reach it)
 
 
 MUTANTS = (
@@ -112,6 +123,53 @@ MUTANTS = (
     Mutant("csv-not-round-trip", "orchestrator/csvfile.py",
            'fields = ["%r"] + ["%r" if kind == "Real"', 'fields = ["%r"] + ["%.15g" if kind == "Real"',
            "Reals written with 15 digits instead of repr (not round-trip exact)"),
+    # -- paths the default 1 ms loop never takes (issue 25) --
+    Mutant("error-norm-divisor", "fmus/ToraPlant/toraplant_physics.py",
+           "math.sqrt(total / 6.0)", "math.sqrt(total / 5.0)",
+           "the RMS error norm over five components instead of six"),
+    Mutant("error-norm-index", "fmus/ToraPlant/toraplant_physics.py",
+           "(atol + rtol * max(abs(q2), abs(n2)))", "(atol + rtol * max(abs(q1), abs(n1)))",
+           "q2's error weighted by q1's size (a wrong state index in the norm)"),
+    Mutant("step-exponent", "fmus/ToraPlant/toraplant_physics.py",
+           "factor = min(self.MAX_FACTOR, self.SAFETY * error_norm ** -0.2)",
+           "factor = min(self.MAX_FACTOR, self.SAFETY * error_norm ** -0.25)",
+           "an accepted step grows by norm^(-1/4), not the 5th-order pair's norm^(-1/5)"),
+    Mutant("growth-after-rejection", "fmus/ToraPlant/toraplant_physics.py",
+           "factor = min(1.0, factor)", "factor = max(1.0, factor)",
+           "the step right after a rejection may grow (and never shrinks)"),
+    Mutant("landing-proposal", "fmus/ToraPlant/toraplant_physics.py",
+           "elif self.step_size is None or h * factor > self.step_size:", "elif self.step_size is None:",
+           "a landing step's larger proposal is dropped"),
+    Mutant("error-norm-index-native", "fmus/ToraPlantNative/toraplant_native.c",
+           "(atol + rtol * py_max(fabs(q2), fabs(n2)))", "(atol + rtol * py_max(fabs(q1), fabs(n1)))",
+           "the C plant's q2 error weighted by q1's size", NATIVE_TESTS),
+    Mutant("slot-wrap", "controller/schedule.py",
+           "turns = math.floor((t + SLOT_TOLERANCE) / period)", "turns = math.floor(t / period)",
+           "the period's wrap without the boundary tolerance (k h an ulp short of it stays in slot 3)"),
+    Mutant("slot-wrap-modulo", "controller/schedule.py",
+           "phase = t - turns * period", "phase = t % period",
+           "the phase by a modulo that disagrees with the tolerant turn count"),
+    Mutant("check-boundary", "orchestrator/check.py",
+           "return self.max_error <= self.tolerance and", "return self.max_error < self.tolerance and",
+           "an error of exactly the tolerance fails check"),
+    Mutant("check-rtol-scale", "orchestrator/check.py",
+           "tolerance = atol + rtol * float(np.max(np.abs(y_ref)))", "tolerance = atol + rtol * float(np.max(y_ref))",
+           "rtol scaled by max(reference), not max|reference|"),
+    Mutant("claim-vicinity-inverted", "orchestrator/tora/claims.py",
+           '"holds": all(ad < na for na, ad in whole.values()),', '"holds": all(ad > na for na, ad in whole.values()),',
+           "the vicinity claim holds when adaptivity makes the RMS worse"),
+    Mutant("claim-tenfold-boundary", "orchestrator/tora/claims.py",
+           '"holds": all(ratio >= TEN for ratio in ratios.values()),',
+           '"holds": all(ratio > TEN for ratio in ratios.values()),',
+           "exactly tenfold smaller slot-end errors no longer count as tenfold"),
+    Mutant("journal-first-row-wins", "orchestrator/tora/sweep/journal.py",
+           'elif row.get("status") == "ok" or rows.get(row["key"], {}).get("status") != "ok":',
+           'elif row["key"] not in rows:',
+           "the journal's first row of a run wins: failed-then-ok is redone", JOURNAL_TESTS),
+    Mutant("journal-last-row-wins", "orchestrator/tora/sweep/journal.py",
+           'elif row.get("status") == "ok" or rows.get(row["key"], {}).get("status") != "ok":',
+           "else:",
+           "the journal's last row of a run wins: ok-then-failed is redone", JOURNAL_TESTS),
 )
 
 
@@ -141,7 +199,7 @@ def check_patterns(copy: Path, mutants) -> None:
 def run_tests(copy: Path, tests, environment) -> tuple[bool, str]:
     """(passed, the first failure's line) of one pytest run in the copy."""
     completed = subprocess.run(
-        [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests],
+        [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", "no:randomly", *tests],
         cwd=copy, env=environment, capture_output=True, text=True,
     )
     lines = [line for line in completed.stdout.splitlines() if line.strip()]
@@ -169,11 +227,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--list", action="store_true", help="list the mutants and exit")
     parser.add_argument("--only", action="append", metavar="NAME", help="run only this mutant (repeatable)")
-    parser.add_argument("--tests", nargs="+", default=list(DEFAULT_TESTS), help="pytest arguments (default: %(default)s)")
+    parser.add_argument("--tests", nargs="+", default=None,
+                        help=f"pytest arguments for every mutant (default: {' '.join(DEFAULT_TESTS)}, "
+                             "or the mutant's own tests)")
     args = parser.parse_args(argv)
     if args.list:
         for mutant in MUTANTS:
-            print(f"{mutant.name:24} {mutant.path:38} {mutant.why}")
+            print(f"{mutant.name:24} {mutant.path:40} {mutant.why}")
         return 0
     chosen = [m for m in MUTANTS if not args.only or m.name in args.only]
     unknown = set(args.only or ()) - {m.name for m in MUTANTS}
@@ -190,8 +250,13 @@ def main(argv=None) -> int:
             return 2
         environment = environment_for(copy, cache)
         imports_from(copy, environment)
+
+        def tests_for(mutant: Mutant) -> list[str]:
+            return list(args.tests) if args.tests is not None else list(mutant.tests or DEFAULT_TESTS)
+
+        every = list(dict.fromkeys(test for mutant in chosen for test in tests_for(mutant)))
         began = time.monotonic()
-        passed, detail = run_tests(copy, args.tests, environment)
+        passed, detail = run_tests(copy, every, environment)
         if not passed:
             print(f"mutation check: the unmutated tests fail, nothing to compare: {detail}", file=sys.stderr)
             return 2
@@ -203,7 +268,7 @@ def main(argv=None) -> int:
             target.write_text(original.replace(mutant.old, mutant.new))
             began = time.monotonic()
             try:
-                passed, detail = run_tests(copy, args.tests, environment)
+                passed, detail = run_tests(copy, tests_for(mutant), environment)
             finally:
                 target.write_text(original)
             verdict = "SURVIVED" if passed else "killed"
