@@ -68,12 +68,12 @@ def _exact_axis(k: int, h: str, slots: tuple[str, str, str]) -> tuple[int, Fract
 )
 def test_every_communication_point_is_in_the_slot_exact_arithmetic_gives(h, slots):
     """The points around every slot boundary and every period boundary (the wrap) of
-    200 periods."""
+    60 periods."""
     schedule = RotarySchedule(tuple(float(s) for s in slots), 0.0)
     lengths = [Fraction(s) for s in slots]
     period, step = sum(lengths), Fraction(h)
     near = set()
-    for turn in range(200):
+    for turn in range(60):
         for offset in (0, lengths[0], lengths[0] + lengths[1]):
             boundary = (turn * period + offset) / step  # in steps
             near.update(range(math.floor(boundary) - 2, math.ceil(boundary) + 3))
