@@ -103,17 +103,24 @@ def test_the_native_and_the_python_fmu_agree_to_the_last_bit(plants, h, steps):
     assert pair[0].errors() == pair[1].errors() == []
 
 
-@pytest.mark.parametrize("h, stop_time", [(0.007, 4.2), (0.05, 6.0), (0.3, 6.0)])
-def test_the_closed_loop_is_bit_identical_at_coarse_steps(built, h, stop_time):
+@pytest.mark.parametrize(
+    "h, stop_time, tolerances",
+    [(0.007, 4.2, {}), (0.05, 6.0, {}), (0.05, 6.0, {"plant.rtol": 1e-6, "plant.atol": 1e-8}), (0.3, 6.0, {})],
+    ids=["7ms", "50ms", "50ms-loose", "300ms"],
+)
+def test_the_closed_loop_is_bit_identical_at_coarse_steps(built, h, stop_time, tolerances):
     """Every pairing of Python and native controller and plant, through the slot changes."""
     python, native = built / "ToraClosedLoop.ssp", built / "ToraClosedLoopNative.ssp"
+
+    def run(system, **replace):
+        return api.simulate(system, stop_time=stop_time, step_size=h, parameters=tolerances,
+                            replace={name: built / fmu for name, fmu in replace.items()})
+
     runs = {
-        "python": api.simulate(python, stop_time=stop_time, step_size=h),
-        "native": api.simulate(native, stop_time=stop_time, step_size=h),
-        "native plant": api.simulate(python, stop_time=stop_time, step_size=h,
-                                     replace={"plant": built / "ToraPlantNative.fmu"}),
-        "native controller": api.simulate(python, stop_time=stop_time, step_size=h,
-                                          replace={"controller": built / "SsgfptControllerNative.fmu"}),
+        "python": run(python),
+        "native": run(native),
+        "native plant": run(python, plant="ToraPlantNative.fmu"),
+        "native controller": run(python, controller="SsgfptControllerNative.fmu"),
     }
     reference = runs.pop("python")
     assert len(reference) == round(stop_time / h) + 1
