@@ -38,13 +38,21 @@ DEFAULT_TESTS = (
     "tests/test_schedule.py",
     "tests/test_tracking_and_models.py",
     "tests/test_plant_physics.py",
-    "tests/test_step_control.py",
-    "tests/test_check_boundary.py",
-    "tests/test_claims_verdicts.py",
     "tests/test_csv_output.py",
     "tests/test_closed_loop.py",
     "tests/test_stepper.py",
+    "tests/test_step_control.py",
+    "tests/test_check_boundary.py",
+    "tests/test_claims_verdicts.py",
 )
+
+
+def leading(test: str) -> tuple[str, ...]:
+    """DEFAULT_TESTS with the one that targets a mutant first (-x stops there if it fails)."""
+    return (test, *(t for t in DEFAULT_TESTS if t != test))
+
+
+STEP_CONTROL_TESTS = leading("tests/test_step_control.py")
 #: The C plant against the Python one at coarse steps (builds the FMUs: ~20 s a run).
 NATIVE_TESTS = ("tests/test_native_bit_identity.py",)
 #: The journal's unit tests (the module's sweep tests build the FMUs).
@@ -91,7 +99,7 @@ MUTANTS = (
            "m·L of eq. (4) as m·L² everywhere (the same at the default L = 1)"),
     Mutant("rk-coefficient", "fmus/ToraPlant/toraplant_physics.py",
            "h * (32 / 9)", "h * (32 / 8)",
-           "a Dormand–Prince stage coefficient (a43) mistyped"),
+           "a Dormand–Prince stage coefficient (a43) mistyped", STEP_CONTROL_TESTS),
     Mutant("gauss-seidel-order", "orchestrator/master.py",
            "for gather, inputs, write, do_step, read in plan:",
            "for gather, inputs, write, do_step, read in reversed(plan):",
@@ -126,20 +134,20 @@ MUTANTS = (
     # -- paths the default 1 ms loop never takes (issue 25) --
     Mutant("error-norm-divisor", "fmus/ToraPlant/toraplant_physics.py",
            "math.sqrt(total / 6.0)", "math.sqrt(total / 5.0)",
-           "the RMS error norm over five components instead of six"),
+           "the RMS error norm over five components instead of six", STEP_CONTROL_TESTS),
     Mutant("error-norm-index", "fmus/ToraPlant/toraplant_physics.py",
            "(atol + rtol * max(abs(q2), abs(n2)))", "(atol + rtol * max(abs(q1), abs(n1)))",
-           "q2's error weighted by q1's size (a wrong state index in the norm)"),
+           "q2's error weighted by q1's size (a wrong state index in the norm)", STEP_CONTROL_TESTS),
     Mutant("step-exponent", "fmus/ToraPlant/toraplant_physics.py",
            "factor = min(self.MAX_FACTOR, self.SAFETY * error_norm ** -0.2)",
            "factor = min(self.MAX_FACTOR, self.SAFETY * error_norm ** -0.25)",
-           "an accepted step grows by norm^(-1/4), not the 5th-order pair's norm^(-1/5)"),
+           "an accepted step grows by norm^(-1/4), not the 5th-order pair's norm^(-1/5)", STEP_CONTROL_TESTS),
     Mutant("growth-after-rejection", "fmus/ToraPlant/toraplant_physics.py",
            "factor = min(1.0, factor)", "factor = max(1.0, factor)",
-           "the step right after a rejection may grow (and never shrinks)"),
+           "the step right after a rejection may grow (and never shrinks)", STEP_CONTROL_TESTS),
     Mutant("landing-proposal", "fmus/ToraPlant/toraplant_physics.py",
            "elif self.step_size is None or h * factor > self.step_size:", "elif self.step_size is None:",
-           "a landing step's larger proposal is dropped"),
+           "a landing step's larger proposal is dropped", STEP_CONTROL_TESTS),
     Mutant("error-norm-index-native", "fmus/ToraPlantNative/toraplant_native.c",
            "(atol + rtol * py_max(fabs(q2), fabs(n2)))", "(atol + rtol * py_max(fabs(q1), fabs(n1)))",
            "the C plant's q2 error weighted by q1's size", NATIVE_TESTS),
@@ -151,17 +159,17 @@ MUTANTS = (
            "the phase by a modulo that disagrees with the tolerant turn count"),
     Mutant("check-boundary", "orchestrator/check.py",
            "return self.max_error <= self.tolerance and", "return self.max_error < self.tolerance and",
-           "an error of exactly the tolerance fails check"),
+           "an error of exactly the tolerance fails check", leading("tests/test_check_boundary.py")),
     Mutant("check-rtol-scale", "orchestrator/check.py",
            "tolerance = atol + rtol * float(np.max(np.abs(y_ref)))", "tolerance = atol + rtol * float(np.max(y_ref))",
-           "rtol scaled by max(reference), not max|reference|"),
+           "rtol scaled by max(reference), not max|reference|", leading("tests/test_check_boundary.py")),
     Mutant("claim-vicinity-inverted", "orchestrator/tora/claims.py",
            '"holds": all(ad < na for na, ad in whole.values()),', '"holds": all(ad > na for na, ad in whole.values()),',
-           "the vicinity claim holds when adaptivity makes the RMS worse"),
+           "the vicinity claim holds when adaptivity makes the RMS worse", leading("tests/test_claims_verdicts.py")),
     Mutant("claim-tenfold-boundary", "orchestrator/tora/claims.py",
            '"holds": all(ratio >= TEN for ratio in ratios.values()),',
            '"holds": all(ratio > TEN for ratio in ratios.values()),',
-           "exactly tenfold smaller slot-end errors no longer count as tenfold"),
+           "exactly tenfold smaller slot-end errors no longer count as tenfold", leading("tests/test_claims_verdicts.py")),
     Mutant("journal-first-row-wins", "orchestrator/tora/sweep/journal.py",
            'elif row.get("status") == "ok" or rows.get(row["key"], {}).get("status") != "ok":',
            'elif row["key"] not in rows:',
