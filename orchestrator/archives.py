@@ -149,7 +149,8 @@ def extracted(path: Path) -> Path:
     """
     import atexit
     import hashlib
-    import tempfile
+
+    from .tempfolders import make_temp_folder
 
     with open(path, "rb") as stream:
         digest = hashlib.file_digest(stream, "sha256").hexdigest()
@@ -163,7 +164,7 @@ def extracted(path: Path) -> Path:
 
             util.Finalize(None, remove_extracted, exitpriority=0)
             _CLEANUP_REGISTERED[os.getpid()] = True
-        folder = Path(tempfile.mkdtemp(prefix="tora-fmu-"))
+        folder = make_temp_folder("tora-fmu-")
         _EXTRACTED[digest] = (folder, os.getpid())  # registered first: removed at exit whatever happens next
         try:
             extract_checked(Path(path), folder, _simulation_members(Path(path)))

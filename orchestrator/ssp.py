@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import shutil
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +34,7 @@ from xml.etree import ElementTree as ET
 
 from .archives import MAX_FMU_BYTES, check_member_name, extract_checked, read_member
 from .master import Connection, MasterError
+from .tempfolders import make_temp_folder
 
 __all__ = [
     "ComponentSpec",
@@ -187,11 +187,15 @@ def write_ssp(path: Path, system: SystemSpec) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(path.name + ".part")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.writestr("SystemStructure.ssd", text)
-        for source, fmu in sources.items():
-            archive.write(fmu, source, compress_type=zipfile.ZIP_STORED)  # FMUs are zips already
-    partial.replace(path)
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr("SystemStructure.ssd", text)
+            for source, fmu in sources.items():
+                archive.write(fmu, source, compress_type=zipfile.ZIP_STORED)  # FMUs are zips already
+        partial.replace(path)
+    except BaseException:  # an interrupted write leaves no part file
+        partial.unlink(missing_ok=True)
+        raise
     return path
 
 
@@ -259,7 +263,7 @@ def load_ssp(path: Path) -> LoadedSystem:
     _validate_ssd(path)
     root = ET.fromstring(ssd_text)
     xml_system = root.find("ssd:System", NS)
-    folder = Path(tempfile.mkdtemp(prefix="tora-ssp-"))
+    folder = make_temp_folder("tora-ssp-")
     try:
         with zipfile.ZipFile(path) as archive:
             components, parameter_sets = [], {}

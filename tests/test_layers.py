@@ -15,6 +15,7 @@ PACKAGES = ("controller", "fmus", "orchestrator")
 #: sub-package and the API facade that re-exports it.
 CORE = {"orchestrator", "orchestrator.check", "orchestrator.fmu_slave", "orchestrator.master",
         "orchestrator.observers", "orchestrator.protocol", "orchestrator.session", "orchestrator.ssp",
+        "orchestrator.tempfolders",
         "orchestrator.stepper"}
 APPLICATION = ("controller", "fmus", "orchestrator.tora", "orchestrator.api")
 MAX_LINES = 600

@@ -20,10 +20,10 @@ from __future__ import annotations
 import logging
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 from ... import collection
+from ...tempfolders import make_temp_folder
 from .spec import SweepError
 from .worker import SCRATCH_VARIABLE, one_line
 
@@ -94,7 +94,7 @@ class Cluster:
             # The workers' temporary files (extracted FMUs) and Dask's scratch space go
             # to a folder of this sweep, removed on close: a worker that is killed (a
             # timeout, SIGTERM) cannot clean up itself, and Dask keeps its scratch space.
-            self._scratch = tempfile.mkdtemp(prefix="tora-sweep-workers-")
+            self._scratch = str(make_temp_folder("tora-sweep-workers-"))  # stamped: swept up if the sweep is killed
             self.shared_folder = Path(self._scratch)
             import dask
 
