@@ -147,6 +147,15 @@ def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
 
 def _post_process(raw: Path, target: Path, recipe: FmuRecipe, units: dict[str, str]) -> None:
     partial = target.with_suffix(".fmu.part")
+    try:
+        _write_archive(raw, partial, recipe, units)
+        partial.replace(target)
+    except BaseException:  # an interrupted build leaves no part file
+        partial.unlink(missing_ok=True)
+        raise
+
+
+def _write_archive(raw: Path, partial: Path, recipe: FmuRecipe, units: dict[str, str]) -> None:
     # Level 1: nearly the size of the default level at a fifth of the time (the
     # reference CSVs are most of the bytes).
     with zipfile.ZipFile(raw) as source, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as sink:
@@ -164,7 +173,6 @@ def _post_process(raw: Path, target: Path, recipe: FmuRecipe, units: dict[str, s
         readme = recipe.folder / "README.md"
         if readme.exists():
             sink.write(readme, "documentation/README.md")
-    partial.replace(target)
 
 
 def _write_executable(sink: zipfile.ZipFile, name: str, data: bytes) -> None:

@@ -237,10 +237,14 @@ def build_closed_loop(
             (stage / "documentation").mkdir()
             shutil.copyfile(readme, stage / "documentation" / "README.md")
         partial = target.with_suffix(".fmu.part")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED, compresslevel=6) as sink:
-            for path in sorted(p for p in stage.rglob("*") if p.is_file()):
-                sink.write(path, path.relative_to(stage).as_posix())
-        partial.replace(target)
+        try:
+            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED, compresslevel=6) as sink:
+                for path in sorted(p for p in stage.rglob("*") if p.is_file()):
+                    sink.write(path, path.relative_to(stage).as_posix())
+            partial.replace(target)
+        except BaseException:  # an interrupted build leaves no part file
+            partial.unlink(missing_ok=True)
+            raise
     return target
 
 

@@ -48,12 +48,16 @@ def add_reference_sets(fmu: Path, model_folder: Path) -> Path:
     fmu = Path(fmu)
     root = Path(model_folder) / REFERENCES_FOLDER
     partial = fmu.with_suffix(".fmu.part")
-    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as sink:
-        for item in source.infolist():
-            if not item.filename.startswith(f"{REFERENCE_LAYER}/"):
-                sink.writestr(item, source.read(item))
-        sink.writestr(f"{REFERENCE_LAYER}/fmi-ls-manifest.xml", LS_REF_MANIFEST)
-        for path in files:
-            sink.write(path, f"{REFERENCE_LAYER}/{path.relative_to(root).as_posix()}")
-    partial.replace(fmu)
+    try:
+        with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as sink:
+            for item in source.infolist():
+                if not item.filename.startswith(f"{REFERENCE_LAYER}/"):
+                    sink.writestr(item, source.read(item))
+            sink.writestr(f"{REFERENCE_LAYER}/fmi-ls-manifest.xml", LS_REF_MANIFEST)
+            for path in files:
+                sink.write(path, f"{REFERENCE_LAYER}/{path.relative_to(root).as_posix()}")
+        partial.replace(fmu)
+    except BaseException:  # an interrupted build leaves no part file
+        partial.unlink(missing_ok=True)
+        raise
     return fmu

@@ -38,7 +38,13 @@ def _add_build(sub) -> None:
 def _build(args) -> int:
     from .system import build_products
 
-    for path in build_products(args.out):
+    try:
+        products = build_products(args.out)
+    except KeyboardInterrupt as interruption:  # the build's own words, not a run's "rows are kept"
+        reason = f" ({interruption})" if str(interruption) else ""
+        return _report(args, EXIT_INTERRUPTED, f"interrupted{reason}: the build in {args.out} was not completed; "
+                                               "nothing half-written is left")
+    for path in products:
         print(path)
     if args.cross_check is not None:
         from .crosscheck import write_cross_check_repository

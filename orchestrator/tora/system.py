@@ -5,10 +5,13 @@ The default system (docs/design.md, "Coupling") and how to build it.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 from ..protocol import Connection
 from ..ssp import ComponentSpec, SystemSpec, fmu_connectors, write_ssp
+from ..tempfolders import make_temp_folder, private_temp_root, remove_tree, signals_deferred, sweep_up
 from .constants import (
     AXES,
     DEFAULT_BUILD_DIR,
@@ -47,18 +50,73 @@ def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True)
     """Build the FMUs, ToraClosedLoop.ssp and ToraClosedLoop.fmu into out_dir; returns the .ssp path.
 
     With ``native`` also the native FMUs and, where both were built (a C compiler is
-    present), ToraClosedLoopNative.ssp: the same system of the native FMUs."""
+    present), ToraClosedLoopNative.ssp: the same system of the native FMUs.
+
+    Everything is built in a staging folder inside out_dir and renamed into place
+    only when all is complete, so an interrupted build leaves no FMU that looks
+    complete and is not; its temporary files (pythonfmu's, the compilers') go to a
+    folder of the build, removed however it ends.  One build at a time writes an
+    out_dir: a second one waits for the first (``flock`` on :data:`BUILD_LOCK`)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with _build_lock(out_dir), private_temp_root("tora-build-"):
+        sweep_up(out_dir)  # the staging folders of killed builds
+        stage = make_temp_folder(STAGE_PREFIX, dir=out_dir)
+        try:
+            _build_into(stage, native)
+            _publish(stage, out_dir, native)
+        finally:
+            with signals_deferred():
+                remove_tree(stage)
+    return out_dir / SYSTEM_FILE
+
+
+#: In an out_dir: held while a build writes it.
+BUILD_LOCK = ".build.lock"
+#: The staging folder of a build in its out_dir (stamped: a later build removes a killed one's).
+STAGE_PREFIX = ".tora-build-"
+
+
+@contextmanager
+def _build_lock(out_dir: Path) -> Iterator[None]:
+    import fcntl
+    import logging
+    import os
+
+    descriptor = os.open(out_dir / BUILD_LOCK, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    try:
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            logging.getLogger("tora_cosim.build").warning("another build is writing %s: waiting for it", out_dir)
+            fcntl.flock(descriptor, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(descriptor)  # releases the lock
+
+
+def _build_into(stage: Path, native: bool) -> None:
     from fmus.build import build_all
 
-    out_dir = Path(out_dir)
-    fmus = build_all(out_dir, native=native)
-    native_system = out_dir / NATIVE_SYSTEM_FILE
+    fmus = build_all(stage, native=native)
     if all(model in fmus for model in NATIVE_INSTANCE_OF_MODEL):
-        write_closed_loop(native_system, "ToraClosedLoopNative", fmus, NATIVE_INSTANCE_OF_MODEL)
-    elif native:
-        native_system.unlink(missing_ok=True)  # it would name FMUs of an earlier build
-        native_system.with_suffix(".fmu").unlink(missing_ok=True)
-    return write_closed_loop(out_dir / SYSTEM_FILE, "ToraClosedLoop", fmus, INSTANCE_OF_MODEL)
+        write_closed_loop(stage / NATIVE_SYSTEM_FILE, "ToraClosedLoopNative", fmus, NATIVE_INSTANCE_OF_MODEL)
+    write_closed_loop(stage / SYSTEM_FILE, "ToraClosedLoop", fmus, INSTANCE_OF_MODEL)
+
+
+def _publish(stage: Path, out_dir: Path, native: bool) -> None:
+    """Rename every product of the stage into out_dir (a stop signal waits for the
+    last rename); a native system not built this time is removed, since it would
+    name FMUs of an earlier build."""
+    import os
+
+    with signals_deferred():
+        products = sorted(stage.iterdir())
+        for path in products:
+            os.replace(path, out_dir / path.name)
+        if native and NATIVE_SYSTEM_FILE not in {path.name for path in products}:
+            (out_dir / NATIVE_SYSTEM_FILE).unlink(missing_ok=True)
+            (out_dir / NATIVE_SYSTEM_FILE).with_suffix(".fmu").unlink(missing_ok=True)
 
 
 def write_closed_loop(path: Path, name: str, fmus: dict[str, Path], instance_of_model: dict[str, str]) -> Path:
@@ -154,7 +212,6 @@ def _cached_system() -> Path:
     """The system in the user cache: built into a fresh folder beside it and renamed
     into place, so that concurrent first uses never see half a build."""
     import shutil
-    import tempfile
 
     folder = default_cache()
     path, stamp = folder / SYSTEM_FILE, folder / "sources.sha256"
@@ -162,11 +219,12 @@ def _cached_system() -> Path:
     if path.exists() and stamp.exists() and stamp.read_text().strip() == digest:
         return path
     folder.parent.mkdir(parents=True, exist_ok=True)
-    fresh = Path(tempfile.mkdtemp(prefix=".build-", dir=folder.parent))
+    sweep_up(folder.parent)  # what killed first uses left
+    fresh = make_temp_folder(STAGE_PREFIX, dir=folder.parent)
     try:
         build_default_system(fresh)
         (fresh / "sources.sha256").write_text(digest + "\n")
-        stale = Path(tempfile.mkdtemp(prefix=".stale-", dir=folder.parent))
+        stale = make_temp_folder(".tora-stale-", dir=folder.parent)
         if folder.exists():
             folder.rename(stale / "build")  # a reader that has it open keeps its files
         try:
