@@ -21,7 +21,7 @@ BUILDING_FIXTURES = {"built", "system_file"}
 BUILDING_MODULES = {"test_native_plant", "test_robustness", "test_stepper", "test_swapping",
                     "test_third_party_masters", "test_vendor_fmus", "test_fmus", "test_pythonfmu_compat",
                     "test_native_hosts", "test_compromise_fmu", "test_reproduction_provenance",
-                    "test_cross_check", "test_reliability_api", "test_reliability_sweep"}
+                    "test_cross_check", "test_reliability_api", "test_reliability_sweep", "test_reliability_build"}
 
 
 def pytest_collection_modifyitems(items) -> None:
