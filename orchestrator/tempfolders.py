@@ -5,7 +5,7 @@ crashes: then they would stay forever.  So every folder made here carries its
 owner in its name, ``<prefix>p<pid>s<start>n<pidns>-<random>`` (the process start
 time from ``/proc/<pid>/stat`` guards against a reused PID, the PID namespace
 against a TMPDIR shared with another container), and the first such folder a
-process makes is preceded by a sweep-up of the temporary folder: every stamped
+process makes in a temporary folder is preceded by a sweep-up of it: every stamped
 folder of this user whose owner is gone is removed, with one log line
 (``tora_cosim.tempfolders``, a warning) when that frees at least
 :data:`REPORT_BYTES`.  A folder of a live process, of another user or of another
@@ -46,7 +46,9 @@ REPORT_BYTES = 10 * 1024 * 1024
 #: <prefix>p<pid>s<start>n<pid namespace>-<random>; the prefix starts with "tora-" (or ".tora-").
 STAMPED = re.compile(r"^\.?tora-(?:[a-z0-9_]+-)*p(\d+)s(\d+)n(\d+)-[A-Za-z0-9_]+$")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-_swept: dict[int, bool] = {}  # pid -> swept (a forked child sweeps again: its TMPDIR may differ)
+#: (pid, temporary folder) swept so far: once per process and folder (a forked child, or a
+#: build's private temporary folder, sweeps again).
+_swept: set[tuple[int, str]] = set()
 
 
 def _stat_fields(pid: int) -> list[str] | None:
@@ -86,10 +88,12 @@ def is_alive(pid: int, start: int, namespace: int) -> bool:
 
 def make_temp_folder(prefix: str, dir: str | Path | None = None) -> Path:
     """``tempfile.mkdtemp`` with the owner stamp in the name (prefix e.g. ``tora-fmu-``);
-    a process's first call sweeps up the temporary folder first."""
-    if not _swept.get(os.getpid()):
-        _swept[os.getpid()] = True
-        sweep_up()
+    a process's first call per temporary folder sweeps that folder up first (a ``dir``
+    of the caller's is the caller's to sweep: :func:`sweep_up`)."""
+    where = (os.getpid(), tempfile.gettempdir())
+    if where not in _swept:
+        _swept.add(where)
+        sweep_up(where[1])
     stamp = owner_stamp()
     return Path(tempfile.mkdtemp(prefix=f"{prefix}{stamp}-" if stamp else prefix, dir=dir))
 
