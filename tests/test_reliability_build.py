@@ -117,3 +117,21 @@ def test_a_build_stopped_while_waiting_for_another_one_leaves_the_folder_to_it(t
     assert list((tmp_path / "scratch2").iterdir()) == []
     for fmu in out.glob("*.fmu"):
         _assert_complete(fmu)
+
+
+def test_what_a_sigkilled_build_left_is_removed_by_the_next_build(tmp_path):
+    out, scratch = tmp_path / "build", tmp_path / "scratch"
+    killed = _start_build(out, scratch)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and killed.poll() is None and not (out.exists() and _staged_fmus(out) >= 1):
+        time.sleep(0.005)
+    killed.send_signal(signal.SIGKILL)
+    killed.communicate(timeout=60)
+    assert list(out.glob(".tora-build-*")) and list(scratch.iterdir())  # its staging and temporary folders
+    build = _start_build(out, scratch)
+    _, stderr = build.communicate(timeout=600)
+    assert build.returncode == 0, stderr
+    assert list(scratch.iterdir()) == []
+    assert sorted(p.name for p in out.iterdir() if not p.name.endswith((".fmu", ".ssp"))) == [".build.lock"]
+    for fmu in out.glob("*.fmu"):
+        _assert_complete(fmu)
