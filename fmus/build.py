@@ -20,6 +20,8 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from orchestrator.tempfolders import signals_deferred
+
 from . import pythonfmu_compat as compat
 from .reference_sets import add_reference_sets
 from .units import add_units, units_of_slave_module
@@ -130,7 +132,11 @@ def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
                 shutil.copytree(source, staging / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
                 project_files.append(staging / name)
             raw = Path(tmp) / f"{recipe.model_name}.fmu"
-            FmuBuilder.build_FMU(script, dest=raw, project_files=project_files, **recipe.options)
+            # pythonfmu imports the staged modules here (0.1-0.4 s): a stop signal waits for
+            # it, since one that lands inside that import (in the code dataclasses exec)
+            # was seen to end the process with SIGINT after its clean exit.
+            with signals_deferred():
+                FmuBuilder.build_FMU(script, dest=raw, project_files=project_files, **recipe.options)
             # The builder imported the staged slave module: its tables give the units.
             units = units_of_slave_module(sys.modules[recipe.slave_module.stem])
             target = out_dir / f"{recipe.model_name}.fmu"

@@ -40,7 +40,10 @@ def _build(args) -> int:
 
     try:
         products = build_products(args.out)
-    except KeyboardInterrupt as interruption:  # the build's own words, not a run's "rows are kept"
+    except BaseException as error:  # an interruption, in the build's own words (not a run's "rows are kept")
+        interruption = _interruption_behind(error)
+        if interruption is None:
+            raise
         reason = f" ({interruption})" if str(interruption) else ""
         return _report(args, EXIT_INTERRUPTED, f"interrupted{reason}: the build in {args.out} was not completed; "
                                                "nothing half-written is left")
@@ -52,6 +55,18 @@ def _build(args) -> int:
         for folder in write_cross_check_repository(args.out, args.cross_check):
             print(folder)
     return 0
+
+
+def _interruption_behind(error: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt that is, or caused, this exception (a library's clean-up
+    can fail with another error, e.g. a closed descriptor, while the interrupt unwinds)."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return error
+        seen.add(id(error))
+        error = error.__context__
+    return None
 
 
 def _add_run(sub) -> None:
