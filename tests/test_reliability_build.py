@@ -71,6 +71,14 @@ MOMENTS = {
 }
 
 
+def _reached(moment, out: Path, scratch: Path) -> bool:
+    """Whether the build got there (the folders change while they are looked at)."""
+    try:
+        return out.exists() and moment(out, scratch)
+    except FileNotFoundError:
+        return False
+
+
 @pytest.mark.parametrize("moment, signal_number", [
     ("temporary files", signal.SIGTERM), ("compiler", signal.SIGTERM),
     ("first FMU", signal.SIGTERM), ("most FMUs", signal.SIGTERM),
@@ -79,9 +87,8 @@ MOMENTS = {
 def test_an_interrupted_build_leaves_nothing_half_written(tmp_path, moment, signal_number):
     out, scratch = tmp_path / "build", tmp_path / "scratch"
     build = _start_build(out, scratch)
-    reached = MOMENTS[moment]
     deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and build.poll() is None and not (out.exists() and reached(out, scratch)):
+    while time.monotonic() < deadline and build.poll() is None and not _reached(MOMENTS[moment], out, scratch):
         time.sleep(0.005)
     assert build.poll() is None, "the build ended before the moment to stop it"
     build.send_signal(signal_number)
@@ -123,7 +130,7 @@ def test_what_a_sigkilled_build_left_is_removed_by_the_next_build(tmp_path):
     out, scratch = tmp_path / "build", tmp_path / "scratch"
     killed = _start_build(out, scratch)
     deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and killed.poll() is None and not (out.exists() and _staged_fmus(out) >= 1):
+    while time.monotonic() < deadline and killed.poll() is None and not _reached(MOMENTS["first FMU"], out, scratch):
         time.sleep(0.005)
     killed.send_signal(signal.SIGKILL)
     killed.communicate(timeout=60)
