@@ -20,6 +20,8 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from orchestrator.tempfolders import signals_deferred
+
 from . import pythonfmu_compat as compat
 from .reference_sets import add_reference_sets
 from .units import add_units, units_of_slave_module
@@ -130,7 +132,11 @@ def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
                 shutil.copytree(source, staging / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
                 project_files.append(staging / name)
             raw = Path(tmp) / f"{recipe.model_name}.fmu"
-            FmuBuilder.build_FMU(script, dest=raw, project_files=project_files, **recipe.options)
+            # pythonfmu imports the staged modules here (0.1-0.4 s): a stop signal waits for
+            # it, since one that lands inside that import (in the code dataclasses exec)
+            # was seen to end the process with SIGINT after its clean exit.
+            with signals_deferred():
+                FmuBuilder.build_FMU(script, dest=raw, project_files=project_files, **recipe.options)
             # The builder imported the staged slave module: its tables give the units.
             units = units_of_slave_module(sys.modules[recipe.slave_module.stem])
             target = out_dir / f"{recipe.model_name}.fmu"
@@ -147,6 +153,15 @@ def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
 
 def _post_process(raw: Path, target: Path, recipe: FmuRecipe, units: dict[str, str]) -> None:
     partial = target.with_suffix(".fmu.part")
+    try:
+        _write_archive(raw, partial, recipe, units)
+        partial.replace(target)
+    except BaseException:  # an interrupted build leaves no part file
+        partial.unlink(missing_ok=True)
+        raise
+
+
+def _write_archive(raw: Path, partial: Path, recipe: FmuRecipe, units: dict[str, str]) -> None:
     # Level 1: nearly the size of the default level at a fifth of the time (the
     # reference CSVs are most of the bytes).
     with zipfile.ZipFile(raw) as source, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as sink:
@@ -165,7 +180,6 @@ def _post_process(raw: Path, target: Path, recipe: FmuRecipe, units: dict[str, s
         readme = recipe.folder / "README.md"
         if readme.exists():
             sink.write(readme, "documentation/README.md")
-    partial.replace(target)
 
 
 def _write_executable(sink: zipfile.ZipFile, name: str, data: bytes) -> None:
