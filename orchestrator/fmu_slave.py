@@ -43,7 +43,7 @@ class FmuRefused(MasterError):
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 
 def read_fmu_description(path: Path):
-    """The model description of an FMI 2.0 co-simulation FMU, or a one-line FmuError."""
+    """The model description of an FMI 2.0 or 3.0 co-simulation FMU, or a one-line FmuError."""
     from xml.etree import ElementTree
 
     from fmpy import read_model_description
@@ -69,15 +69,22 @@ def read_fmu_description(path: Path):
     version = root.get("fmiVersion")
     if root.tag != "fmiModelDescription" or version is None:
         raise FmuError(f"{path}: modelDescription.xml is not an FMI model description")
-    if version != "2.0":
-        raise FmuError(f"{path}: an FMI {version} FMU; only FMI 2.0 co-simulation FMUs are supported")
-    if root.find("CoSimulation") is None:
+    if version.startswith("3."):
+        from .fmi3_refusals import fmi3_refusal  # FMI 3.0 FMUs run in orchestrator.fmu3_slave
+
+        problem = fmi3_refusal(path, root)
+        if problem:
+            raise FmuError(problem)
+    elif version != "2.0":
+        raise FmuError(f"{path}: an FMI {version} FMU; only FMI 2.0 and 3.0 co-simulation FMUs are supported")
+    elif root.find("CoSimulation") is None:
         raise FmuError(f"{path}: model exchange only; this master needs an FMI 2.0 co-simulation FMU")
     try:
         description = read_model_description(path, validate=False)
     except Exception as error:  # lxml and fmpy raise many kinds
         first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise FmuError(f"{path}: unreadable modelDescription.xml ({first_line})") from None
+        what = f"an FMI {version} FMU with an unreadable" if version != "2.0" else "unreadable"
+        raise FmuError(f"{path}: {what} modelDescription.xml ({first_line})") from None
     identifier = description.coSimulation.modelIdentifier or ""
     if not identifier or any(bad in identifier for bad in ("/", "\\", "..", ":", "\x00")):
         raise FmuError(f"{path}: modelIdentifier {identifier!r} is not a plain file name (it names the binary"

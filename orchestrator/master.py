@@ -23,7 +23,16 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .protocol import ALGORITHMS, Connection, MasterError, Observer, Slave, StepFailed, steps_between
+from .protocol import (
+    ALGORITHMS,
+    Connection,
+    MasterError,
+    Observer,
+    SimulationTerminated,
+    Slave,
+    StepFailed,
+    steps_between,
+)
 
 __all__ = [
     "ALGORITHMS",
@@ -32,6 +41,7 @@ __all__ = [
     "Execution",
     "MasterError",
     "Observer",
+    "SimulationTerminated",
     "Slave",
     "StepFailed",
     "steps_between",
@@ -73,6 +83,8 @@ class Execution:
         self._kernels: dict = {}
         self._slaves_ahead: int | None = None
         self._failure: StepFailed | None = None  # a failed step: no further step until restore
+        #: Set when a slave asked to end the simulation (the run ended there, cleanly).
+        self.ended_by: SimulationTerminated | None = None
         self._closed = False
         self.types = [
             slave.variable_type(name) for slave in self.slaves for name in slave.output_names
@@ -103,7 +115,10 @@ class Execution:
             source_type = source.variable_type(connection.source_variable)
             target_type = target.variable_type(connection.target_variable)
             if source_type != target_type:
-                raise MasterError(f"connection {connection}: type mismatch, {source_type} -> {target_type}")
+                source_type = _declared_type(source, connection.source_variable, source_type)
+                target_type = _declared_type(target, connection.target_variable, target_type)
+                raise MasterError(f"connection {connection}: type mismatch, {source_type} -> {target_type}"
+                                  " (Real/Float64, Integer/Int32 and Boolean connect only to their own kind)")
             inputs = sources[target.name]
             if connection.target_variable in inputs:
                 raise MasterError(f"connection {connection}: {target.name}.{connection.target_variable} has two sources")
@@ -194,6 +209,8 @@ class Execution:
         error: BaseException | None = None
         try:
             self.run_until(self.total_steps)
+        except SimulationTerminated:
+            pass  # a slave asked to end here: a clean end (ended_by says who and when)
         except BaseException as exc:  # KeyboardInterrupt included: observers flush
             error = exc
             raise
@@ -225,6 +242,12 @@ class Execution:
             self._failure = failure
             self._kernels.clear()  # a kernel holds raw FMI calls of the failed instance
             raise
+        except SimulationTerminated as request:
+            request.time = self.time  # the communication point its step ended at
+            request.args = (f"{request.instance} asked to end the simulation at t = {request.time:.9g}"
+                            " (terminateSimulation)",)
+            self.ended_by = request
+            raise
         finally:
             if lean:
                 for slave in self.slaves:
@@ -249,6 +272,8 @@ class Execution:
             raise MasterError(
                 f"the run failed at t = {self._failure.time:.9g} ({self._failure}); restore a checkpoint to go on"
             )
+        if self.ended_by is not None:
+            raise MasterError(f"the run ended: {self.ended_by}; restore a checkpoint to go on")
         for slave in self.slaves:
             if getattr(slave, "fatal", False):
                 self._kernels.clear()
@@ -346,6 +371,7 @@ class Execution:
         t0, h = self.start_time, self.step_size
         jacobi = self.algorithm == "jacobi"
         k = self.step_index
+        ending = None  # a SimulationTerminated: the step is completed, then the run ends
         try:
             while k < step_index:
                 t = t0 + k * h
@@ -356,7 +382,10 @@ class Execution:
                         if write is not None:
                             write()
                     for _, _, _, do_step, _ in plan:
-                        do_step(t, h)
+                        try:
+                            do_step(t, h)
+                        except SimulationTerminated as request:
+                            ending = ending or request
                     for _, _, _, _, read in plan:
                         read()
                 else:
@@ -365,13 +394,18 @@ class Execution:
                             take(gather, out=inputs)
                         if write is not None:
                             write()
-                        do_step(t, h)
+                        try:
+                            do_step(t, h)
+                        except SimulationTerminated as request:
+                            ending = ending or request
                         read()
                 k += 1
                 if observers:
                     time = t0 + k * h
                     for observer in observers:
                         observer.stepped(k, time, values)
+                if ending is not None:
+                    raise ending
         finally:
             self.step_index = k
 
@@ -401,6 +435,7 @@ class Execution:
         self.values[:] = checkpoint.values
         self._slaves_ahead = None
         self._failure = None
+        self.ended_by = None
 
     def release(self, checkpoint: "Checkpoint") -> None:
         """Free the checkpoint's FMU states; it cannot be restored afterwards."""
@@ -421,6 +456,12 @@ class Execution:
         self._require_open()
         for slave in self.slaves:
             slave.terminate()
+
+
+def _declared_type(slave: Slave, name: str, exchanged: str) -> str:
+    """The type as the slave's standard names it (FMI 3.0: Float64), for messages."""
+    declared = getattr(slave, "declared_type", None)
+    return declared(name) if declared is not None else exchanged
 
 
 @dataclass

@@ -20,6 +20,7 @@ __all__ = [
     "MasterError",
     "Observer",
     "OutputFailed",
+    "SimulationTerminated",
     "Slave",
     "StepFailed",
     "did_you_mean",
@@ -41,6 +42,15 @@ class StepFailed(Exception):
         self.instance, self.time, self.status, self.detail = instance, time, status, detail
         message = f"{instance} returned {status} at t = {time:.9g}"
         super().__init__(f"{message}: {detail}" if detail else message)
+
+
+class SimulationTerminated(Exception):
+    """A slave asked to end the simulation (FMI 3.0's terminateSimulation): the step it
+    asked in is completed by every slave, then the run ends cleanly there."""
+
+    def __init__(self, instance: str, time: float) -> None:
+        self.instance, self.time = instance, time
+        super().__init__(f"{instance} asked to end the simulation at t = {time:.9g} (terminateSimulation)")
 
 
 class OutputFailed(Exception):
@@ -85,11 +95,20 @@ class Slave(Protocol):
     # Needed only for Execution.checkpoint/restore/release:
     #   get_state() -> handle, set_state(handle), free_state(handle)
     #
+    # Optional: declared_type(name) -> the type as the slave's own standard names it
+    # (e.g. FMI 3.0's Float64 for an exchanged Real), for messages.
+    #
+    # do_step may raise SimulationTerminated after its step (the slave asks to end the
+    # run): the master completes that communication step with the other slaves first.
+    #
     # Optional, for the C stepping kernel (orchestrator.stepper):
-    #   stepping_calls(lean) -> (component, fmi2DoStep, sets, gets) or None
-    #       the raw FMI 2.0 calls that make up write_inputs, do_step and read_outputs
-    #       (read_connected if lean); None means "step me through my Python methods";
-    #   fail(call_name, status, time=nan) -> raises the StepFailed for a failed call.
+    #   stepping_calls(lean) -> (component, do_step, sets, gets[, abi]) or None
+    #       the raw calls that make up write_inputs, do_step and read_outputs
+    #       (read_connected if lean), abi "fmi2" (the default) or "fmi3" saying which
+    #       calling convention they follow; None means "step me through my Python methods";
+    #   fail(call_name, status, time=nan) -> raises the StepFailed for a failed call;
+    #   step_flagged(event, terminate, early, time, step_size) (abi "fmi3") -> raises
+    #       what fmi3DoStep's flags eventHandlingNeeded, terminateSimulation, earlyReturn mean.
 
 
 class Observer(Protocol):

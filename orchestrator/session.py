@@ -1,26 +1,31 @@
-"""Run a system of FMI 2.0 co-simulation FMUs from an SSP file: read it, apply
+"""Run a system of FMI 2.0 and 3.0 co-simulation FMUs from an SSP file: read it, apply
 parameter sets, overrides and replacements, load the FMUs into an Execution, run it
 with observers.  Generic: the application's own defaults (its system file, its step
 and stop time) come in from :mod:`orchestrator.tora.api`."""
 
 from __future__ import annotations
 
+import logging
 import time as clock
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Iterator, Mapping, Sequence
 
+from .fmu3_slave import Fmu3Slave, is_fmi3
 from .fmu_slave import FmuSlave, read_fmu_description
 from .master import Connection, Execution, MasterError
 from .observers import CsvWriter, ProgressBar, Recorder
 from .protocol import did_you_mean
 from .ssp import load_ssp
 
+LOG = logging.getLogger("tora_cosim.master")
+
 __all__ = [
     "Prepared",
     "decimation_for",
     "open_execution",
+    "open_slave",
     "parse_assignment",
     "prepared_system",
     "refuse_output_over_inputs",
@@ -244,6 +249,11 @@ def resolve_connections(
     return kept
 
 
+def open_slave(fmu: Path, name: str) -> FmuSlave:
+    """The slave for an FMU of either version, as its model description declares."""
+    return Fmu3Slave(fmu, name) if is_fmi3(fmu) else FmuSlave(fmu, name)
+
+
 @contextmanager
 def open_execution(
     components: Sequence[tuple[str, Path]],
@@ -270,7 +280,7 @@ def open_execution(
     execution = None
     try:
         for name, fmu in components:
-            slaves.append(FmuSlave(Path(fmu), name))
+            slaves.append(open_slave(Path(fmu), name))
         execution = Execution(slaves, connections, step_size, start_time, algorithm, observers)
         execution.setup(stop_time, {name: dict(values) for name, values in start_values.items()})
         yield execution
@@ -312,9 +322,12 @@ def run_components(
         execution.initialize()
         execution.run()
         execution.terminate()
+    if execution.ended_by is not None:
+        LOG.warning("%s; the run stops there, rows up to it are kept", execution.ended_by)
     wall_time = clock.perf_counter() - began
     if recorder is None:
         return None
     frame = recorder.to_dataframe()
-    frame.attrs.update(wall_time=wall_time, steps=execution.total_steps, algorithm=execution.algorithm, system=label)
+    frame.attrs.update(wall_time=wall_time, steps=execution.step_index, algorithm=execution.algorithm, system=label,
+                       ended_by=str(execution.ended_by) if execution.ended_by is not None else None)
     return frame

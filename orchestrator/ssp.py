@@ -380,5 +380,10 @@ def fmu_connectors(fmu_variables: Iterable, connected_inputs: Sequence[str]) -> 
     connectors = []
     for variable in fmu_variables:
         if variable.causality == "output" or (variable.causality == "input" and variable.name in connected_inputs):
-            connectors.append((variable.name, variable.causality, variable.type))
+            connectors.append((variable.name, variable.causality, _SSC_TYPES.get(variable.type, variable.type)))
     return connectors
+
+
+#: SSP 1.0 connector types of FMI 3.0 variable types (FMI 2.0's names are SSP's own).
+_SSC_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int16": "Integer", "Int8": "Integer",
+              "UInt16": "Integer", "UInt8": "Integer"}

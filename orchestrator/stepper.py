@@ -46,13 +46,14 @@ CHUNK = 1000  # the most steps per kernel call (rows buffer size)
 
 # -- the C structures (orchestrator/_stepper.c) -------------------------------------------
 class _Call(ctypes.Structure):
-    _fields_ = [("function", ctypes.c_void_p), ("real", ctypes.c_int), ("count", ctypes.c_size_t),
+    _fields_ = [("function", ctypes.c_void_p), ("kind", ctypes.c_int), ("count", ctypes.c_size_t),
                 ("vrs", ctypes.c_void_p), ("index", ctypes.c_void_p), ("buffer", ctypes.c_void_p)]
 
 
 class _Slave(ctypes.Structure):
     _fields_ = [("component", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("n_sets", ctypes.c_size_t),
-                ("n_gets", ctypes.c_size_t), ("sets", ctypes.POINTER(_Call)), ("gets", ctypes.POINTER(_Call))]
+                ("n_gets", ctypes.c_size_t), ("sets", ctypes.POINTER(_Call)), ("gets", ctypes.POINTER(_Call)),
+                ("fmi3", ctypes.c_int)]
 
 
 class _System(ctypes.Structure):
@@ -63,6 +64,15 @@ class _System(ctypes.Structure):
 
 class _Failure(ctypes.Structure):
     _fields_ = [("slave", ctypes.c_int), ("call", ctypes.c_int), ("status", ctypes.c_int)]
+
+
+#: Call.kind in _stepper.c per (abi, exchanged type): the C type of the values.
+_KIND_INT, _KIND_REAL, _KIND_BOOL = 0, 1, 2
+_KINDS = {"Real": _KIND_REAL, "Integer": _KIND_INT, "Enumeration": _KIND_INT, "Boolean": _KIND_INT,
+          "Float64": _KIND_REAL, "Int32": _KIND_INT}
+_FMI3_KINDS = {**_KINDS, "Boolean": _KIND_BOOL}  # fmi3Boolean is a C bool
+#: Failure.call for fmi3DoStep's outcomes (see _stepper.c)
+_DO_STEP, _TERMINATE, _EVENT, _EARLY = -1, -2, -3, -4
 
 
 # -- building and loading ---------------------------------------------------------------------
@@ -123,8 +133,8 @@ def _build(command: list[str], folder: Path) -> Path:
     include = Path(fmpy.__file__).resolve().parent / "c-code"
     stat = os.stat(compiler)
     digest = hashlib.sha256()
-    for part in (SOURCE.read_bytes(), (include / "fmi2FunctionTypes.h").read_bytes(),
-                 (include / "fmi2TypesPlatform.h").read_bytes(), os.path.realpath(compiler),
+    headers = ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+    for part in (SOURCE.read_bytes(), *((include / header).read_bytes() for header in headers), os.path.realpath(compiler),
                  f"{stat.st_size} {stat.st_mtime_ns}", shlex.join(command[1:] + CFLAGS)):
         digest.update(part if isinstance(part, bytes) else part.encode())
     target = folder / f"stepper-{digest.hexdigest()[:20]}.so"
@@ -213,15 +223,23 @@ class Kernel:
         self._values = values
         self._keep: list = []  # everything the C tables point to
         self._names: list[list[str]] = []  # per slave: the call names, sets then gets
+        self._abis: list[str] = []
         table = (_Slave * len(self.slaves))()
-        for entry, (component, do_step, sets, gets), (offset, sources) in zip(table, calls, wiring):
+        for entry, offer, (offset, sources) in zip(table, calls, wiring):
+            component, do_step, sets, gets = offer[:4]
+            abi = offer[4] if len(offer) > 4 else "fmi2"
+            if abi not in ("fmi2", "fmi3"):
+                raise ValueError(f"stepping_calls: unknown calling convention {abi!r}")
+            kinds = _FMI3_KINDS if abi == "fmi3" else _KINDS
+            self._abis.append(abi)
             sources = np.asarray(sources, dtype=np.intp)
-            calls = [self._call(c, sources[c[4]]) for c in sets]
-            calls += [self._call(c, offset + np.asarray(c[4], dtype=np.intp)) for c in gets]
+            calls = [self._call(c, sources[c[4]], kinds) for c in sets]
+            calls += [self._call(c, offset + np.asarray(c[4], dtype=np.intp), kinds) for c in gets]
             array = (_Call * max(len(calls), 1))(*calls)
             self._keep.append(array)
             entry.component, entry.do_step = component, ctypes.cast(do_step, ctypes.c_void_p).value
             entry.n_sets, entry.n_gets = len(sets), len(gets)
+            entry.fmi3 = int(abi == "fmi3")
             entry.sets = ctypes.cast(array, ctypes.POINTER(_Call))
             entry.gets = ctypes.cast(ctypes.addressof(array) + len(sets) * ctypes.sizeof(_Call), ctypes.POINTER(_Call))
             self._names.append([c[0] for c in sets] + [c[0] for c in gets])
@@ -232,35 +250,42 @@ class Kernel:
         self._rows_pointer = None if self.rows is None else self.rows.ctypes.data
         self._run = lib.tora_cosim_run
 
-    def _call(self, call, where: np.ndarray) -> _Call:
+    def _call(self, call, where: np.ndarray, kinds: dict[str, int]) -> _Call:
         """One set/get call; Reals that are one run of ``values`` go to/from there directly."""
         name, kind, function, vrs, _ = call
-        real = kind == "Real"
-        entry = _Call(ctypes.cast(function, ctypes.c_void_p).value, int(real), len(where), ctypes.addressof(vrs))
+        code = kinds[kind]
+        real = code == _KIND_REAL
+        entry = _Call(ctypes.cast(function, ctypes.c_void_p).value, code, len(where), ctypes.addressof(vrs))
         self._keep.append(vrs)
         if real and where.size and np.array_equal(where, np.arange(where[0], where[0] + where.size)):
             entry.index, entry.buffer = None, self._values[where[0]:].ctypes.data
         else:
             index = np.ascontiguousarray(where, dtype=np.intp)
-            buffer = np.zeros(where.size, dtype=np.float64 if real else np.int32)
+            buffer = np.zeros(where.size, dtype={_KIND_REAL: np.float64, _KIND_INT: np.int32, _KIND_BOOL: np.bool_}[code])
             self._keep += [index, buffer]
             entry.index, entry.buffer = index.ctypes.data, buffer.ctypes.data
         return entry
 
     def run(self, first: int, count: int):
         """Steps first .. first + count - 1: (steps finished, failure or None), where a
-        failure is (slave index, call index: -1 = fmi2DoStep, status)."""
+        failure is (slave index, call index: -1 = the step, -2..-4 fmi3DoStep's
+        terminateSimulation, eventHandlingNeeded, earlyReturn, status)."""
         done = self._run(ctypes.byref(self._system), first, count, self._rows_pointer, ctypes.byref(self._failure))
-        if done == count:
-            return done, None
         failure = self._failure
+        if failure.slave < 0:
+            return done, None
         return done, (failure.slave, failure.call, failure.status)
 
     def raise_failure(self, failure, time: float) -> None:
-        """Raise the StepFailed the Python loop raises for the same failed call."""
+        """Raise the StepFailed (or SimulationTerminated) the Python loop raises for the
+        same call; ``time`` is where the steps made stopped."""
         index, call, status = failure
         slave = self.slaves[index]
-        if call < 0:
-            slave.fail("fmi2DoStep", status, time)
+        if call == _DO_STEP:
+            slave.fail(f"{self._abis[index]}DoStep", status, time)
+        elif call in (_TERMINATE, _EVENT, _EARLY):
+            # a terminating step was finished (time is its end); the others were not
+            start = time - self._system.h if call == _TERMINATE else time
+            slave.step_flagged(call == _EVENT, call == _TERMINATE, call == _EARLY, start, self._system.h)
         else:
             slave.fail(self._names[index][call], status)

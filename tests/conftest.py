@@ -18,7 +18,7 @@ import pytest
 #: Fixtures whose use makes a test an integration test (they build real FMUs).
 BUILDING_FIXTURES = {"built", "system_file"}
 #: Test modules that build FMUs of their own (helpers.pythonfmu_build, the native builds).
-BUILDING_MODULES = {"test_native_plant", "test_robustness", "test_stepper", "test_swapping",
+BUILDING_MODULES = {"test_native_plant", "test_fmi3_master", "test_robustness", "test_stepper", "test_swapping",
                     "test_third_party_masters", "test_vendor_fmus", "test_fmus", "test_pythonfmu_compat",
                     "test_native_hosts", "test_compromise_fmu", "test_reproduction_provenance",
                     "test_cross_check", "test_reliability_api", "test_reliability_sweep"}
