@@ -268,14 +268,15 @@ class Fmu3Slave(FmuSlave):
     def do_step(self, time: float, step_size: float) -> None:
         if self._fatal or self._freed:
             self._require_usable("fmi3DoStep")
-        flags = self._flags
-        flags.value = 0
+        flags = self._flags  # all false: a set one ends the step below and is cleared
         event, terminate, early = self._flag_pointers
         status = self._do_step(self._component, time, step_size, True, event, terminate, early, self._last_pointer)
         if status > 1:
+            flags.value = 0
             self.fail("fmi3DoStep", status, time)
         if flags.value:
             event, terminate, early = bytes(flags)[:3]
+            flags.value = 0
             self.step_flagged(bool(event), bool(terminate), bool(early), time, step_size)
 
     def step_flagged(self, event: bool, terminate: bool, early: bool, time: float, step_size: float) -> None:

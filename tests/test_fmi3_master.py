@@ -280,3 +280,27 @@ def test_an_fmi3_fmu_without_state_support_refuses_a_checkpoint(probes):
         ex.initialize()
         with pytest.raises(MasterError, match="b: Probe3NoState.fmu cannot get and set its FMU state"):
             ex.checkpoint()
+
+
+def test_an_fmi3_controller_replaces_the_fmi2_one_through_the_cli_with_re_routed_connections(
+        probes, system_file, tmp_path):
+    """The tora application's --controller with an FMI 3.0 FMU of other names: Q1 = k * q1."""
+    from orchestrator.tora.system import SIGNALS
+
+    output = tmp_path / "p.csv"
+    command = [sys.executable, "-m", "orchestrator.tora.cli", "run", "--system", str(system_file), "--controller",
+               str(probes["Probe3"]), "--connect", "plant.q1=controller.u", "--connect", "controller.y=plant.Q1",
+               "--set", "controller.k=-40", "--set", "plant.q1_0=0.1", "--stop-time", "0.2", "--output", str(output), "--no-progress"]
+    for signal in SIGNALS:
+        command += ["--unconnected", f"controller.{signal}"]
+    completed = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert completed.returncode == 0, completed.stderr
+    import pandas as pd
+
+    frame = pd.read_csv(output)
+    assert len(frame) == 201 and frame["controller.count"].iloc[-1] == 200
+    q1, torque = frame["plant.q1"].to_numpy(), frame["controller.y"].to_numpy()
+    assert np.abs(q1).max() > 0.0
+    # the controller steps first (Gauss-Seidel in the system's order): its output is -40
+    # times the q1 of the row before (at t = 0: of the initial values)
+    assert same_bits(torque[1:], -40.0 * q1[:-1]) and torque[0] == -40.0 * q1[0] == -4.0
