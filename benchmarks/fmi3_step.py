@@ -71,11 +71,13 @@ def main(argv=None) -> int:
              " FMU (tests/data/fmi3_probe.c) in a closed loop (Float64, Int32, Boolean connections), Gauss-Seidel,"
              " no observers (the Python loop makes a tenth of the steps); medians of fresh interpreters, rounds"
              " interleaved.", "",
-             "| loop | FMI 2.0 µs/step | FMI 3.0 µs/step | FMI 3.0 / FMI 2.0 |", "|---|---|---|---|"]
+             "| loop | FMI 2.0 µs/step, median (best) | FMI 3.0 µs/step, median (best) |"
+             " FMI 3.0 / FMI 2.0, medians (bests) |", "|---|---|---|---|"]
     for loop in ("C kernel", "Python loop"):
-        two = statistics.median(times[("FMI 2.0", loop)])
-        three = statistics.median(times[("FMI 3.0", loop)])
-        lines.append(f"| {loop} | {two:.3f} | {three:.3f} | {three / two:.3f} |")
+        two, three = times[("FMI 2.0", loop)], times[("FMI 3.0", loop)]
+        m2, m3, b2, b3 = statistics.median(two), statistics.median(three), min(two), min(three)
+        lines.append(f"| {loop} | {m2:.3f} ({b2:.3f}) | {m3:.3f} ({b3:.3f}) | {m3 / m2:.3f} ({b3 / b2:.3f}) |")
+    lines += ["", "On a loaded machine the best of the rounds is the steadier estimate of the cost itself."]
     report = "\n".join(lines) + "\n"
     args.out.write_text(report)
     print(report)

@@ -36,11 +36,22 @@ _SETTERS = {"Real": "fmi3SetFloat64", "Integer": "fmi3SetInt32", "Boolean": "fmi
 
 
 def is_fmi3(path: Path) -> bool:
-    """True for a readable FMI 3.0 FMU (anything else is for FmuSlave to accept or refuse)."""
+    """True if the file's model description says FMI 3.x (only its root element is
+    looked at; whether the FMU is usable is for the slave's own checks to say)."""
+    import io
+    import zipfile
+    from xml.etree import ElementTree
+
+    from .archives import MAX_XML_BYTES, read_member
+
     try:
-        return read_fmu_description(Path(path)).fmiVersion.startswith("3.")
-    except MasterError:
+        with zipfile.ZipFile(path) as archive:
+            xml = read_member(archive, "modelDescription.xml", Path(path), MAX_XML_BYTES)
+        for _, element in ElementTree.iterparse(io.BytesIO(xml), events=("start",)):
+            return (element.get("fmiVersion") or "").startswith("3.")
+    except Exception:  # not an FMU at all: FmuSlave says so in its own words
         return False
+    return False
 
 
 _LOG_ROUTES: dict[int, "weakref.ref[Fmu3Slave]"] = {}
@@ -115,6 +126,7 @@ class Fmu3Slave(FmuSlave):
         self._instantiated = False
         self._freed = False
         self._fatal = False
+        self._stepping = self._terminated = False  # for fmi3Terminate before fmi3FreeInstance
         try:
             self.fmu = FMU3Slave(guid=self.description.guid, unzipDirectory=self._unzip_dir,
                                  modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=name)
@@ -217,6 +229,7 @@ class Fmu3Slave(FmuSlave):
                    lambda: self.fmu.enterInitializationMode(tolerance=None, startTime=start, stopTime=stop))
 
     def exit_initialization(self) -> None:
+        self._stepping = True  # from here on (also if it fails) fmi3Terminate is due before freeing
         self._call("fmi3ExitInitializationMode", self.fmu.exitInitializationMode)
 
     # -- the hot path ------------------------------------------------------------------------
@@ -379,9 +392,21 @@ class Fmu3Slave(FmuSlave):
         except Exception as error:
             raise StepFailed(self.name, math.nan, "failure", f"fmi3DeserializeFMUState: {error}") from None
 
+    def terminate(self) -> None:
+        self._terminated = True
+        super().terminate()
+
     def free(self) -> None:
+        """fmi3Terminate (unless done, or the instance never reached Step Mode or failed
+        fatally), then fmi3FreeInstance: on every path, a failed run's included."""
         if not self._freed:
             _LOG_ROUTES.pop(id(self), None)
+            if self._instantiated and self._stepping and not (self._terminated or self._fatal):
+                self._terminated = True
+                try:
+                    self.fmu.terminate()
+                except Exception:  # a failed FMU may refuse; freeing still follows
+                    pass
         super().free()
 
 

@@ -304,3 +304,24 @@ def test_an_fmi3_controller_replaces_the_fmi2_one_through_the_cli_with_re_routed
     # the controller steps first (Gauss-Seidel in the system's order): its output is -40
     # times the q1 of the row before (at t = 0: of the initial values)
     assert same_bits(torque[1:], -40.0 * q1[:-1]) and torque[0] == -40.0 * q1[0] == -4.0
+
+
+@pytest.mark.parametrize("how", ["a failed step", "an exception in the block", "a normal end"])
+def test_fmi3_terminate_and_free_instance_on_every_path(probes, how):
+    calls = []
+    start = {"b": {"fail_at": 0.05}} if how == "a failed step" else {}
+    try:
+        with open_execution([("b", probes["Probe3"])], [], start, start_time=0.0, stop_time=0.1,
+                            step_size=0.01) as ex:
+            fmu = ex.slaves[0].fmu
+            for name in ("fmi3Terminate", "fmi3FreeInstance"):
+                original = getattr(fmu, name)
+                setattr(fmu, name, lambda *args, name=name, original=original: (calls.append(name), original(*args))[1])
+            ex.initialize()
+            if how == "an exception in the block":
+                raise KeyboardInterrupt
+            ex.run()
+            ex.terminate()
+    except (StepFailed, KeyboardInterrupt):
+        pass
+    assert calls == ["fmi3Terminate", "fmi3FreeInstance"]
