@@ -173,21 +173,26 @@ def test_a_refused_initialization_names_the_fmu_and_its_message(probes):
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_terminate_simulation_ends_the_run_cleanly_after_that_step(probes, monkeypatch, used, algorithm, caplog):
-    start = {"a": dict(START["a"]), "b": dict(START["b"], terminate_at=0.5)}
+@pytest.mark.parametrize("asking", ["a", "b"])  # a steps first: b must still make that step
+def test_terminate_simulation_ends_the_run_cleanly_after_that_step(probes, monkeypatch, used, algorithm, asking,
+                                                                    caplog):
+    start = {name: dict(values) for name, values in START.items()}
+    start[asking]["terminate_at"] = 0.5
+    pair = ("Probe2", "Probe3") if asking == "b" else ("Probe3", "Probe2")
 
     def run():
         caplog.clear()
-        frame = run_pair(probes, "Probe2", "Probe3", algorithm, start=start)
+        frame = run_pair(probes, *pair, algorithm, start=start)
         return frame, [r.getMessage() for r in caplog.records if r.name == "tora_cosim.master"]
 
     (python, said), (kernel, kernel_said) = both(monkeypatch, used, run)
     assert same_bits(python.to_numpy(), kernel.to_numpy())
     assert python["time"].iloc[-1] == pytest.approx(0.5) and len(python) == 51
     assert python.attrs["ended_by"] == kernel.attrs["ended_by"] == \
-        "b asked to end the simulation at t = 0.5 (terminateSimulation)"
-    assert said == kernel_said and len(said) == 1 and said[0].startswith("b asked to end the simulation at t = 0.5")
-    full = run_pair(probes, "Probe2", "Probe3", algorithm)
+        f"{asking} asked to end the simulation at t = 0.5 (terminateSimulation)"
+    assert said == kernel_said and len(said) == 1
+    assert said[0].startswith(f"{asking} asked to end the simulation at t = 0.5")
+    full = run_pair(probes, *pair, algorithm)
     assert same_bits(python.to_numpy(), full.to_numpy()[:51])  # the rows it has are the full run's
 
 
@@ -325,3 +330,18 @@ def test_fmi3_terminate_and_free_instance_on_every_path(probes, how):
     except (StepFailed, KeyboardInterrupt):
         pass
     assert calls == ["fmi3Terminate", "fmi3FreeInstance"]
+
+
+def test_after_terminate_simulation_the_execution_refuses_to_step_until_a_restore(probes):
+    with open_execution([("b", probes["Probe3"])], [], {"b": {"terminate_at": 0.3, "u": 1.0}}, start_time=0.0,
+                        stop_time=1.0, step_size=0.01) as ex:
+        ex.initialize()
+        saved = ex.checkpoint()
+        ex.run()  # ends cleanly: no exception
+        assert ex.step_index == 30 and str(ex.ended_by).startswith("b asked to end the simulation at t = 0.3")
+        with pytest.raises(MasterError, match="the run ended: b asked to end the simulation at t = 0.3"):
+            ex.run_until(40)
+        ex.restore(saved)
+        assert ex.ended_by is None
+        ex.run_until(20)
+        assert ex.values[ex.columns.index("b.x")] == pytest.approx(0.2)
