@@ -54,6 +54,49 @@ def is_fmi3(path: Path) -> bool:
     return False
 
 
+#: The functions a co-simulation run calls: an FMU must export these.  fmpy binds every
+#: fmi3 function; a binary without, say, the model exchange ones (which a co-simulation
+#: FMU need not have) gets stand-ins that return fmi3Error, never reached here.
+REQUIRED_FUNCTIONS = frozenset(
+    ["fmi3InstantiateCoSimulation", "fmi3FreeInstance", "fmi3EnterInitializationMode", "fmi3ExitInitializationMode",
+     "fmi3Terminate", "fmi3DoStep", "fmi3GetVersion"]
+    + [f"fmi3{verb}{kind}" for verb in ("Get", "Set") for kind in ("Float64", "Int32", "Boolean")])
+_TOLERANT: list = []
+
+
+def _tolerant_fmu3_class():
+    """fmpy's FMU3Slave, loading a binary that lacks functions outside REQUIRED_FUNCTIONS."""
+    if _TOLERANT:
+        return _TOLERANT[0]
+    from fmpy.fmi3 import FMU3Slave
+
+    stand_in = ctypes.CFUNCTYPE(ctypes.c_int)
+
+    class TolerantFMU3Slave(FMU3Slave):  # not "FMU2...": fmpy picks the fmi3 prefix by the class name
+        def _loadFunctions(self) -> None:
+            library, missing = self.dll, []
+
+            class Exports:
+                def __getattr__(self, name: str):
+                    try:
+                        return getattr(library, name)
+                    except AttributeError:
+                        if name in REQUIRED_FUNCTIONS:
+                            raise
+                        missing.append(name)
+                        return stand_in(lambda: 3)  # fmi3Error, if ever called
+
+            self.dll = Exports()
+            try:
+                super()._loadFunctions()
+            finally:
+                self.dll = library
+            self.missing_functions = missing
+
+    _TOLERANT.append(TolerantFMU3Slave)
+    return TolerantFMU3Slave
+
+
 _LOG_ROUTES: dict[int, "weakref.ref[Fmu3Slave]"] = {}
 _ROUTER: list = []
 
@@ -105,7 +148,7 @@ class Fmu3Slave(FmuSlave):
     checks and messages, with FMI 3.0's calls)."""
 
     def __init__(self, path: Path, name: str, logging_on: bool = True) -> None:
-        from fmpy.fmi3 import FMU3Slave
+        FMU3Slave = _tolerant_fmu3_class()
 
         self.path = Path(path)
         self.name = name

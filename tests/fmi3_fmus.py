@@ -33,12 +33,12 @@ FMI2_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
 TOKEN = "{5f3c1a0e-9d2b-4c6e-8f10-probe0000001}"
 
 
-def _compile(binary: Path, fmi2: bool) -> None:
+def _compile(binary: Path, fmi2: bool, defines: tuple[str, ...] = ()) -> None:
     from fmus.native_build import find_compiler, fmpy_include_dir
 
     binary.parent.mkdir(parents=True, exist_ok=True)
     command = [*find_compiler(None), "-shared", "-fPIC", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror",
-               "-ffp-contract=off", f"-I{fmpy_include_dir()}", *(["-DPROBE_FMI2"] if fmi2 else []),
+               "-ffp-contract=off", f"-I{fmpy_include_dir()}", *(["-DPROBE_FMI2"] if fmi2 else []), *defines,
                "-o", str(binary), str(SOURCE), "-lm"]
     completed = subprocess.run(command, capture_output=True, text=True)
     assert completed.returncode == 0, completed.stderr
@@ -134,6 +134,7 @@ def build_probes(folder: Path) -> dict[str, Path]:
     """Every probe FMU in ``folder``: name -> path.
 
     Probe3 (FMI 3.0), Probe2 (FMI 2.0, the same C code), Probe3NoState (no FMU state),
+    Probe3CsOnly (a binary without the functions of the other interfaces),
     and the ones to refuse: Probe3Clocked, Probe3Scheduled, Probe3ModelExchange."""
     from fmpy import platform, platform_tuple, sharedLibraryExtension
 
@@ -142,14 +143,17 @@ def build_probes(folder: Path) -> dict[str, Path]:
     binary2 = folder / "bin2" / f"probe2{sharedLibraryExtension}"
     _compile(binary3, fmi2=False)
     _compile(binary2, fmi2=True)
+    cs_only = folder / "bin3cs" / f"probe3cs{sharedLibraryExtension}"
+    _compile(cs_only, fmi2=False, defines=("-DPROBE_CS_ONLY",))
     fmus = {}
 
-    def fmi3(name: str, **variant) -> None:
+    def fmi3(name: str, binary: Path = binary3, **variant) -> None:
         member = f"binaries/{platform_tuple}/{name}{sharedLibraryExtension}"
-        fmus[name] = _zip(folder / f"{name}.fmu", fmi3_description(name, **variant), binary3, member)
+        fmus[name] = _zip(folder / f"{name}.fmu", fmi3_description(name, **variant), binary, member)
 
     fmi3("Probe3")
     fmi3("Probe3NoState", state=False)
+    fmi3("Probe3CsOnly", binary=cs_only)  # exports no model exchange / Scheduled Execution functions
     fmi3("Probe3Clocked", clocks=True)
     fmi3("Probe3Scheduled", cosimulation=False, scheduled=True)
     fmi3("Probe3ModelExchange", cosimulation=False, model_exchange=True)

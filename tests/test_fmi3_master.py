@@ -93,7 +93,8 @@ def test_an_fmi3_fmu_gets_the_fmi3_slave_with_fmi2_exchange_types(probes):
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_fmi3_alone_and_mixed_give_the_fmi2_rows_to_the_bit(probes, monkeypatch, used, algorithm):
     reference = None
-    for first, second in (("Probe2", "Probe2"), ("Probe3", "Probe3"), ("Probe2", "Probe3"), ("Probe3", "Probe2")):
+    for first, second in (("Probe2", "Probe2"), ("Probe3", "Probe3"), ("Probe2", "Probe3"), ("Probe3", "Probe2"),
+                          ("Probe3CsOnly", "Probe2")):
         python, kernel = both(monkeypatch, used, lambda f=first, s=second: run_pair(probes, f, s, algorithm))
         assert list(python.columns) == list(kernel.columns)
         assert same_bits(python.to_numpy(), kernel.to_numpy()), (first, second)
@@ -345,3 +346,26 @@ def test_after_terminate_simulation_the_execution_refuses_to_step_until_a_restor
         assert ex.ended_by is None
         ex.run_until(20)
         assert ex.values[ex.columns.index("b.x")] == pytest.approx(0.2)
+
+
+def test_a_binary_without_the_other_interfaces_functions_loads_and_one_without_do_step_is_refused(probes, tmp_path):
+    slave = open_slave(probes["Probe3CsOnly"], "b")
+    try:
+        assert "fmi3EnterContinuousTimeMode" in slave.fmu.missing_functions
+        assert "fmi3DoStep" not in slave.fmu.missing_functions
+    finally:
+        slave.free()
+    # a library with none of the FMI functions: fmi3DoStep and the others it needs are missing
+    from fmpy import platform_tuple, sharedLibraryExtension
+
+    from fmus.native_build import find_compiler
+    from tests.fmi3_fmus import _zip, fmi3_description
+
+    binary = tmp_path / f"empty{sharedLibraryExtension}"
+    source = tmp_path / "empty.c"
+    source.write_text("int probe_nothing(void) { return 0; }\n")
+    subprocess.run([*find_compiler(None), "-shared", "-fPIC", "-o", str(binary), str(source)], check=True)
+    fmu = _zip(tmp_path / "Hollow.fmu", fmi3_description("Hollow"), binary,
+               f"binaries/{platform_tuple}/Hollow{sharedLibraryExtension}")
+    with pytest.raises(FmuError, match=r"Hollow.fmu: cannot load its binary for this platform \(.*fmi3"):
+        open_slave(fmu, "b")

@@ -248,9 +248,11 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 fmi3Status fmi3SetDebugLogging(fmi3Instance i, fmi3Boolean on, size_t n, const fmi3String cats[])
 { (void)n; (void)cats; ((Probe *)i)->logging = on; return fmi3OK; }
 
+#ifndef PROBE_CS_ONLY  /* -DPROBE_CS_ONLY: without the model exchange and Scheduled Execution functions */
 fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi3String resources, fmi3Boolean visible,
                                           fmi3Boolean loggingOn, fmi3InstanceEnvironment env, fmi3LogMessageCallback log)
 { (void)name; (void)token; (void)resources; (void)visible; (void)loggingOn; (void)env; (void)log; return NULL; }
+#endif
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources, fmi3Boolean visible,
                                          fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
@@ -274,6 +276,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     return p;
 }
 
+#ifndef PROBE_CS_ONLY
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resources,
                                                fmi3Boolean visible, fmi3Boolean loggingOn,
                                                fmi3InstanceEnvironment env, fmi3LogMessageCallback log,
@@ -284,6 +287,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token
     (void)clock; (void)lock; (void)unlock;
     return NULL;
 }
+#endif
 
 void fmi3FreeInstance(fmi3Instance i) { free(i); }
 fmi3Status fmi3EnterInitializationMode(fmi3Instance i, fmi3Boolean td, fmi3Float64 tol, fmi3Float64 t0,
@@ -430,6 +434,7 @@ fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance i) { (void)i; return fmi3Erro
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance i, fmi3Boolean *a, fmi3Boolean *b, fmi3Boolean *c, fmi3Boolean *d,
                                     fmi3Boolean *e, fmi3Float64 *f)
 { (void)i; (void)a; (void)b; (void)c; (void)d; (void)e; (void)f; return fmi3Error; }
+#ifndef PROBE_CS_ONLY
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance i) { (void)i; return fmi3Error; }
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance i, fmi3Boolean no, fmi3Boolean *a, fmi3Boolean *b)
 { (void)i; (void)no; (void)a; (void)b; return fmi3Error; }
@@ -444,6 +449,7 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance i, fmi3Float64 x[], si
 { (void)i; (void)x; (void)n; return fmi3Error; }
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance i, size_t *n) { (void)i; *n = 0; return fmi3OK; }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance i, size_t *n) { (void)i; *n = 0; return fmi3OK; }
+#endif
 fmi3Status fmi3EnterStepMode(fmi3Instance i) { (void)i; return fmi3OK; }
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 o[],
                                     fmi3Float64 v[], size_t nv)
@@ -461,7 +467,9 @@ fmi3Status fmi3DoStep(fmi3Instance i, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     *last = at;
     return status ? fmi3Error : fmi3OK;
 }
+#ifndef PROBE_CS_ONLY
 fmi3Status fmi3ActivateModelPartition(fmi3Instance i, fmi3ValueReference clock, fmi3Float64 t)
 { (void)i; (void)clock; (void)t; return fmi3Error; }
+#endif
 
 #endif
