@@ -23,7 +23,7 @@ import numpy as np
 from .fmu_slave import FmuError, FmuRefused, FmuSlave, extracted, parse_value, read_fmu_description
 from .protocol import MasterError, SimulationTerminated, StepFailed
 
-__all__ = ["Fmu3Slave", "is_fmi3"]
+__all__ = ["Fmu3Slave", "exchange_type", "is_fmi3"]
 
 STATUS_NAMES = ("fmi3OK", "fmi3Warning", "fmi3Discard", "fmi3Error", "fmi3Fatal")
 #: FMI 3.0 type -> (the master's exchange type, C type of the buffer)
@@ -33,6 +33,17 @@ _INTEGER_RANGES = {f"{s}Int{b}": ((-(2 ** (b - 1)), 2 ** (b - 1) - 1) if s == ""
                    for s in ("", "U") for b in (8, 16, 32, 64)}
 _GETTERS = {"Real": "fmi3GetFloat64", "Integer": "fmi3GetInt32", "Boolean": "fmi3GetBoolean"}
 _SETTERS = {"Real": "fmi3SetFloat64", "Integer": "fmi3SetInt32", "Boolean": "fmi3SetBoolean"}
+
+
+#: FMI 3.0 types whose values FMI 2.0's kinds hold (for parsing values of either version).
+_AS_FMI2 = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int16": "Integer", "Int8": "Integer",
+            "UInt16": "Integer", "UInt8": "Integer"}
+
+
+def exchange_type(declared: str) -> str:
+    """FMI 2.0's name of a type of either version (Float64 -> Real, Int32 -> Integer, ...);
+    a type without one (Int64, Binary, Clock) stays as it is."""
+    return _AS_FMI2.get(declared, declared)
 
 
 def is_fmi3(path: Path) -> bool:

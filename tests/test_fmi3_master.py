@@ -230,14 +230,26 @@ def test_a_failing_step_names_the_fmu_the_same_way_in_both_loops(probes, monkeyp
     assert len(rows) == 49 and same_bits(rows, kernel_rows)
 
 
-def test_the_cli_ends_cleanly_on_terminate_simulation_with_one_line(probes, tmp_path):
-    system = SystemSpec("mixed", [
+def mixed_system(probes, tmp_path, terminate_at: float):
+    """An SSP with an FMI 2.0 and an FMI 3.0 component side by side."""
+    return write_ssp(tmp_path / "mixed.ssp", SystemSpec("mixed", [
         ComponentSpec("a", probes["Probe2"], dict(START["a"], u=1.0),
                       fmu_connectors(read_fmu_description(probes["Probe2"]).modelVariables, ["u"])),
-        ComponentSpec("b", probes["Probe3"], dict(START["b"], terminate_at=0.25),
+        ComponentSpec("b", probes["Probe3"], dict(START["b"], terminate_at=terminate_at),
                       fmu_connectors(read_fmu_description(probes["Probe3"]).modelVariables, ["u", "n", "flag"])),
-    ], CONNECTIONS, step_size=0.01, stop_time=1.0)
-    ssp = write_ssp(tmp_path / "mixed.ssp", system)
+    ], CONNECTIONS, step_size=0.01, stop_time=1.0))
+
+
+def test_the_application_reads_the_parameters_of_an_fmi3_component(probes, tmp_path):
+    from orchestrator.tora.provenance import resolved_parameters
+
+    values = resolved_parameters(mixed_system(probes, tmp_path, 0.25), {"b.bias": "0.5"})
+    assert values["b"]["k"] == 1.5 and values["b"]["terminate_at"] == 0.25 and values["b"]["fail_at"] == -1.0
+    assert values["a"]["k"] == -0.75 and isinstance(values["b"]["early_at"], float)
+
+
+def test_the_cli_ends_cleanly_on_terminate_simulation_with_one_line(probes, tmp_path):
+    ssp = mixed_system(probes, tmp_path, 0.25)
     output = tmp_path / "out.csv"
     completed = subprocess.run(
         [sys.executable, "-m", "orchestrator.tora.cli", "run", "--system", str(ssp), "--output", str(output),

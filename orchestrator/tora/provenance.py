@@ -9,6 +9,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Mapping
 
+from ..fmu3_slave import exchange_type
 from ..fmu_slave import parse_value, read_fmu_description
 from ..session import split_instance_variable
 from ..ssp import load_ssp
@@ -53,8 +54,8 @@ def resolved_parameters(system: Path, parameters: Mapping[str, object] | None = 
             own = values.setdefault(component.name, {})
             for variable in description.modelVariables:
                 if variable.causality == "parameter" and variable.start is not None:
-                    kinds[variable.name] = variable.type
-                    own[variable.name] = parse_value(variable.type, variable.start, variable.name)
+                    kinds[variable.name] = exchange_type(variable.type)  # FMI 3.0's Float64 is a Real
+                    own[variable.name] = parse_value(kinds[variable.name], variable.start, variable.name)
             for name, value in component.start_values.items():
                 if name in kinds:
                     own[name] = parse_value(kinds[name], value, name)

@@ -34,6 +34,7 @@ from fmus.build import FMU_FOLDER
 from fmus.reference_sets import REFERENCES_FOLDER
 
 from ..check import check_all, inside, read_cross_check_csv, rows_at
+from ..fmu3_slave import exchange_type
 from ..fmu_slave import parse_value, read_fmu_description
 from ..protocol import MasterError
 from .api import simulate
@@ -138,8 +139,9 @@ def start_values(model: ReferenceModel, scenario: str, mode: str, fmu: Path) -> 
         variable = declared.get(name)
         if variable is None:
             raise MasterError(f"{fmu}: no variable {name!r} for scenario {scenario!r}, mode {mode!r}")
-        given = _literal(parse_value(variable.type, value, f"{model.name}.{name}"))
-        if _literal(parse_value(variable.type, variable.start, f"{model.name}.{name}")) != given:
+        kind = exchange_type(variable.type)  # FMI 3.0's Float64 is a Real
+        given = _literal(parse_value(kind, value, f"{model.name}.{name}"))
+        if _literal(parse_value(kind, variable.start, f"{model.name}.{name}")) != given:
             changed[name] = given
     return changed
 
@@ -189,7 +191,7 @@ def _block_inputs(model: ReferenceModel, fmu: Path, frame) -> tuple[list[str], l
                 column = np.append(column[1:], column[-1])
         names.append(variable.name)
         data.append(column)
-        kinds.append(variable.type)
+        kinds.append(exchange_type(variable.type))
     return names, data, kinds
 
 
