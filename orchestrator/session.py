@@ -169,11 +169,13 @@ def prepared_system(
     with load_ssp(path) as loaded:
         spec = loaded.spec
         start_values: dict[str, dict[str, object]] = {c.name: dict(c.start_values) for c in spec.components}
+        chosen_set: dict[str, dict[str, object]] = {}
         if parameter_set is not None:
             if parameter_set not in spec.parameter_sets:
                 known = ", ".join(sorted(spec.parameter_sets)) or "none"
                 raise MasterError(f"{path}: no parameter set {parameter_set!r} (it has: {known})")
-            for instance, values in spec.parameter_sets[parameter_set].items():
+            chosen_set = spec.parameter_sets[parameter_set]
+            for instance, values in chosen_set.items():
                 start_values[instance].update(values)
         components = [(c.name, Path(c.fmu)) for c in spec.components]
         replaced = {}
@@ -182,7 +184,9 @@ def prepared_system(
                 raise MasterError(f"cannot replace {instance!r}: there is no such instance in {path.name}")
             read_fmu_description(Path(fmu))  # a one-line error for a file that is no FMU
             components = [(name, Path(fmu) if name == instance else f) for name, f in components]
-            start_values[instance] = {}  # the SSP's bindings were for the old FMU
+            # The SSP's bindings were for the old FMU; a parameter set the caller named
+            # is asked for by name, so it applies to the new one too.
+            start_values[instance] = dict(chosen_set.get(instance, {}))
             replaced[instance] = Path(fmu)
         for name, value in (parameters or {}).items():
             instance, variable = split_instance_variable(name)

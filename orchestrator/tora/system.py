@@ -106,6 +106,7 @@ def _build_into(stage: Path, native: bool) -> None:
         write_closed_loop(stage / NATIVE_SYSTEM_FILE, "ToraClosedLoopNative", fmus, NATIVE_INSTANCE_OF_MODEL)
         fmi3 = build_native_fmi3(stage / FMI3_FOLDER)
         system = closed_loop_system("ToraClosedLoopNative", fmi3, NATIVE_INSTANCE_OF_MODEL)
+        write_ssp(stage / FMI3_FOLDER / NATIVE_SYSTEM_FILE, system)
         build_system_fmu(system, stage / FMI3_FOLDER, JACOBI_PARAMETER_SET, fmi_version="3.0")
     write_closed_loop(stage / SYSTEM_FILE, "ToraClosedLoop", fmus, INSTANCE_OF_MODEL)
 
@@ -259,5 +260,7 @@ def build_products(out_dir: Path = DEFAULT_BUILD_DIR) -> list[Path]:
     """``tora-cosim build``: every FMU and system file, built into out_dir."""
     ssp = build_default_system(Path(out_dir))
     native = Path(out_dir) / NATIVE_SYSTEM_FILE
-    fmi3 = sorted((Path(out_dir) / "fmi3").glob("*.fmu"))
+    from fmus.native_variants import FMI3_FOLDER
+
+    fmi3 = sorted((Path(out_dir) / FMI3_FOLDER).glob("*.fmu")) + sorted((Path(out_dir) / FMI3_FOLDER).glob("*.ssp"))
     return sorted(Path(out_dir).glob("*.fmu")) + fmi3 + [ssp] + ([native] if native.exists() else [])
