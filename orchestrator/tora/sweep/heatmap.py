@@ -21,8 +21,9 @@ def label(value: object) -> str:
     return str(value)
 
 
-def write_heatmap(plan: Plan, rows: Mapping[str, Mapping[str, object]], metric: str, path: Path) -> Path | None:
-    """One panel per mode: the metric over the two grid axes (failed or missing cells grey)."""
+def write_heatmap(plan: Plan, rows: Mapping[int, Mapping[str, object]], metric: str, path: Path) -> Path | None:
+    """One panel per mode: the metric over the two grid axes (failed or missing cells
+    grey); ``rows`` maps plan indices to rows."""
     axes_index = plan.heatmap_axes()
     if axes_index is None:
         return None
@@ -38,16 +39,14 @@ def write_heatmap(plan: Plan, rows: Mapping[str, Mapping[str, object]], metric: 
     for mode in plan.modes:
         matrices[mode] = np.full((len(y_values), len(x_values)), np.nan)
         failed[mode] = np.zeros((len(y_values), len(x_values)), dtype=bool)
-    for run in plan.runs:
-        row = rows.get(run.key)
-        if row is None:
-            continue
-        i, j = run.grid_position[iy], run.grid_position[ix]
+    for index, row in rows.items():
+        position, _, mode = plan.locate(index)
+        i, j = position[iy], position[ix]
         if row.get("status") == "ok":
             value = row.get(metric)
-            matrices[run.mode][i, j] = float(value) if value is not None else np.nan
+            matrices[mode][i, j] = float(value) if value is not None else np.nan
         else:
-            failed[run.mode][i, j] = True
+            failed[mode][i, j] = True
     finite = np.concatenate([m[np.isfinite(m)] for m in matrices.values()])
     if finite.size and finite.min() > 0 and finite.max() / finite.min() > 100:
         norm = LogNorm(vmin=finite.min(), vmax=finite.max())

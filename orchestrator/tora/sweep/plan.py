@@ -1,13 +1,14 @@
-"""The plan of a sweep: every run, its typed parameters and its key."""
+"""The plan of a sweep: every run, its typed parameters and its key, each run made
+from its index when it is needed (a sweep's memory does not grow with its size)."""
 
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
+from typing import Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -16,9 +17,18 @@ from ...protocol import ALGORITHMS, MasterError, steps_between
 from ...session import split_instance_variable
 from ...ssp import load_ssp
 from ..constants import DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODE_PARAMETER, MODES
-from .spec import DEFAULT_MODE, TIMING_COLUMNS, SweepError, SweepSpec, metric_columns, parse_modes, parse_values
+from .spec import (
+    DEFAULT_MODE,
+    TIMING_COLUMNS,
+    LinearAxis,
+    SweepError,
+    SweepSpec,
+    metric_columns,
+    parse_modes,
+    parse_values,
+)
 
-__all__ = ["Plan", "Run", "SystemInfo", "plan_runs", "run_key"]
+__all__ = ["Draws", "Plan", "Run", "Runs", "SystemInfo", "TypedAxis", "plan_runs", "run_key"]
 
 
 @dataclass
@@ -116,6 +126,7 @@ class Run:
     parameters: dict[str, object]  # everything set for the run, controller.adaptive of the mode included
     head: dict[str, object]  # the row's columns before the metrics
     grid_position: tuple[int, ...] = ()
+    index: int = 0  # the run's place in the plan
 
     def task(self, stop_time: float, step_size: float, algorithm: str, parameter_set: str | None) -> dict:
         return {
@@ -128,9 +139,72 @@ class Run:
         }
 
 
+#: A random item of the plan: name, LOW, HIGH, whether it is a factor on the default.
+RandomItem = tuple[str, float, float, bool]
+
+
+class Draws:
+    """The random points of a sweep, drawn on demand: sample ``n`` is row ``n`` of
+    ``default_rng(seed).random((samples, items))`` (the generator advanced to it), made
+    in chunks so that going through the samples in order costs one generator per chunk."""
+
+    CHUNK = 1024
+
+    def __init__(self, seed: int, items: Sequence[RandomItem], defaults: Mapping[str, float]) -> None:
+        self.seed, self.items, self.defaults = seed, list(items), dict(defaults)
+        self._chunk: tuple[int, np.ndarray] | None = None
+
+    def unit(self, sample: int) -> np.ndarray:
+        """The uniform numbers in [0, 1) of one sample, one per item."""
+        number, offset = divmod(sample, self.CHUNK)
+        if self._chunk is None or self._chunk[0] != number:
+            rng = np.random.default_rng(self.seed)
+            rng.bit_generator.advance(number * self.CHUNK * len(self.items))
+            self._chunk = (number, rng.random((self.CHUNK, len(self.items))))
+        return self._chunk[1][offset]
+
+    def __call__(self, sample: int) -> tuple[dict[str, float], dict[str, float]]:
+        """(the values, the factors) of one sample."""
+        values, factors = {}, {}
+        for u, (name, low, high, is_factor) in zip(self.unit(sample), self.items):
+            drawn = float(low + (high - low) * u)
+            if is_factor:
+                factors[name] = drawn
+                values[name] = self.defaults[name] * drawn
+            else:
+                values[name] = drawn
+        return values, factors
+
+
+class Runs(Sequence):
+    """The runs of a plan, each made when asked for: a sweep of 10^7 points costs
+    the memory of the runs in flight, not of the request."""
+
+    def __init__(self, plan: "Plan") -> None:
+        self._plan = plan
+
+    def __len__(self) -> int:
+        return len(self._plan)
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self._plan.run(i) for i in range(*index.indices(len(self)))]
+        if index < 0:
+            index += len(self)
+        if not 0 <= index < len(self):
+            raise IndexError(f"run {index} of a plan of {len(self)}")
+        return self._plan.run(index)
+
+    def __iter__(self) -> Iterator[Run]:
+        return (self._plan.run(i) for i in range(len(self)))
+
+
 @dataclass
 class Plan:
-    runs: list[Run]
+    """Grid axes (duplicate values dropped) x samples x modes, in that order (the last
+    grid axis varies fastest, the mode fastest of all); :attr:`runs` makes each run
+    when it is needed, :func:`len` is a product."""
+
     grid: list[tuple[str, list[object]]]
     modes: list[str]
     samples: int | None
@@ -140,6 +214,47 @@ class Plan:
     parameter_set: str | None
     columns: list[str]
     duplicates: int = 0
+    fixed: dict[str, object] = field(default_factory=dict)
+    draws: Draws | None = None
+    draw_count: int = 1  # different samples (1 if every drawn value is fixed by LOW = HIGH)
+    system: str | None = None  # the system file's digest, part of every key
+
+    def __len__(self) -> int:
+        return math.prod(len(values) for _, values in self.grid) * self.draw_count * len(self.modes)
+
+    @property
+    def runs(self) -> Runs:
+        return Runs(self)
+
+    def locate(self, index: int) -> tuple[tuple[int, ...], int, str]:
+        """(grid position, sample, mode) of the run at ``index``."""
+        rest, mode = divmod(index, len(self.modes))
+        rest, sample = divmod(rest, self.draw_count)
+        position = []
+        for _, values in reversed(self.grid):
+            rest, i = divmod(rest, len(values))
+            position.append(i)
+        return tuple(reversed(position)), sample, self.modes[mode]
+
+    def run(self, index: int) -> Run:
+        """The run at ``index``, made from the index alone."""
+        position, sample, mode = self.locate(index)
+        point = {name: values[i] for (name, values), i in zip(self.grid, position)}
+        values, factors = self.draws(sample) if self.draws is not None else ({}, {})
+        parameters = {**self.fixed, **point, **values}
+        if mode != DEFAULT_MODE:
+            parameters[MODE_PARAMETER] = MODES[mode]
+        key = run_key(parameters, mode, self.stop_time, self.step_size, self.algorithm, self.parameter_set,
+                      self.system)
+        head = {"key": key, "mode": mode, **point, **values}
+        head.update({f"factor:{name}": f for name, f in factors.items()})
+        if self.samples is not None:
+            head["sample"] = sample
+        head.update(self.fixed)
+        head.update(stop_time=self.stop_time, step_size=self.step_size, algorithm=self.algorithm)
+        if self.parameter_set:
+            head["parameter_set"] = self.parameter_set
+        return Run(key, mode, parameters, head, position, index)
 
     def heatmap_axes(self) -> tuple[int, int] | None:
         """Indices of the two grid axes of a 2-D grid, else None."""
@@ -147,9 +262,54 @@ class Plan:
         return (varied[0], varied[1]) if len(varied) == 2 and self.samples is None else None
 
 
+def _distinct(values: list[object]) -> list[object]:
+    """The values without repeats (as the run key tells them apart), first ones kept."""
+    seen, kept = set(), []
+    for value in values:
+        canonical = (type(value).__name__, _canonical(value))
+        if canonical not in seen:
+            seen.add(canonical)
+            kept.append(value)
+    return kept
+
+
+class TypedAxis(Sequence):
+    """A range axis typed value by value as it is read (see :func:`_typed_axis`)."""
+
+    def __init__(self, raw: LinearAxis, typed: Callable[[object], object]) -> None:
+        self.raw, self._typed = raw, typed
+
+    def __len__(self) -> int:
+        return len(self.raw)
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self._typed(value) for value in self.raw[index]]
+        return self._typed(self.raw[index])
+
+
+def _typed_axis(info: SystemInfo, name: str, raw: Sequence[object]) -> Sequence[object]:
+    """A grid axis as the variable's values, without repeats.  A list is typed whole;
+    a START:STOP:COUNT range stays lazy: typing its first, second and last values
+    decides for all (a Real takes any float; an Integer needs a whole START and step,
+    which those values show, and its bounds are the ends; a Boolean takes no float),
+    and its values differ unless START = STOP."""
+    def typed(value: object) -> object:
+        return info.typed(name, value, "--grid")
+
+    if not isinstance(raw, LinearAxis):
+        return _distinct([typed(value) for value in raw])
+    for index in sorted({0, min(1, len(raw) - 1), len(raw) - 1}):
+        typed(raw[index])
+    if raw.start == raw.stop:
+        return [typed(raw.start)]
+    return TypedAxis(raw, typed)
+
+
 def plan_runs(info: SystemInfo, spec: SweepSpec | None = None, **options) -> Plan:
-    """Every run of the sweep, in order: grid points x samples x modes (a
-    :class:`SweepSpec`, or its fields as keyword options)."""
+    """The runs of the sweep, in order: grid points x samples x modes (a
+    :class:`SweepSpec`, or its fields as keyword options); checked whole here, each
+    run made only when it is needed (see :class:`Plan`)."""
     spec = SweepSpec.of(spec, **options)
     grid_items, uniform_items, factor_items = list(spec.grid), list(spec.uniform), list(spec.factor)
     fixed, samples, seed = spec.fixed, spec.samples, spec.seed
@@ -179,13 +339,18 @@ def plan_runs(info: SystemInfo, spec: SweepSpec | None = None, **options) -> Pla
         claim(name, "--set")
         typed_fixed[name] = info.typed(name, value, "--set")
     axes: list[tuple[str, list[object]]] = []
+    full = 1  # grid points with repeats
     for name, values in grid_items:
         claim(name, "--grid")
-        raw = parse_values(values, f"--grid {name}={values}") if isinstance(values, str) else list(values)
-        if not raw:
+        raw = parse_values(values, f"--grid {name}={values}") if isinstance(values, str) else values
+        if not isinstance(raw, LinearAxis):
+            raw = list(raw)
+        if not len(raw):
             raise SweepError(f"--grid {name}: no values")
-        axes.append((name, [info.typed(name, value, "--grid") for value in raw]))
-    random_items = [(n, lo, hi, False) for n, lo, hi in uniform_items] + [(n, lo, hi, True) for n, lo, hi in factor_items]
+        full *= len(raw)
+        axes.append((name, _typed_axis(info, name, raw)))
+    random_items: list[RandomItem] = [(n, lo, hi, False) for n, lo, hi in uniform_items]
+    random_items += [(n, lo, hi, True) for n, lo, hi in factor_items]
     defaults = {}
     for name, low, high, is_factor in random_items:
         option = "--factor" if is_factor else "--uniform"
@@ -208,23 +373,6 @@ def plan_runs(info: SystemInfo, spec: SweepSpec | None = None, **options) -> Pla
             raise SweepError(f"--modes sets {MODE_PARAMETER}, which {seen[MODE_PARAMETER]} gives too")
         info.variable(MODE_PARAMETER, "--modes")
 
-    # Random draws: one (samples x parameters) matrix of uniform numbers from the seed.
-    draws: list[tuple[dict[str, float], dict[str, float]]] = [({}, {})]
-    if samples is not None:
-        rng = np.random.default_rng(seed)
-        unit = rng.random((samples, len(random_items)))
-        draws = []
-        for row in unit:
-            values, factors = {}, {}
-            for u, (name, low, high, is_factor) in zip(row, random_items):
-                drawn = float(low + (high - low) * u)
-                if is_factor:
-                    factors[name] = drawn
-                    values[name] = defaults[name] * drawn
-                else:
-                    values[name] = drawn
-            draws.append((values, factors))
-
     columns = ["key", "mode", *(name for name, _ in axes)]
     columns += [name for name, *_ in random_items]
     columns += [f"factor:{name}" for name, _, _, is_factor in random_items if is_factor]
@@ -232,28 +380,10 @@ def plan_runs(info: SystemInfo, spec: SweepSpec | None = None, **options) -> Pla
     columns += ["stop_time", "step_size", "algorithm"] + (["parameter_set"] if parameter_set else [])
     columns += metric_columns() + list(TIMING_COLUMNS)
 
-    runs: list[Run] = []
-    keys: set[str] = set()
-    duplicates = 0
-    for position in itertools.product(*(range(len(values)) for _, values in axes)):
-        point = {name: values[i] for (name, values), i in zip(axes, position)}
-        for sample, (values, factors) in enumerate(draws):
-            for mode in mode_list:
-                parameters = {**typed_fixed, **point, **values}
-                if mode != DEFAULT_MODE:
-                    parameters[MODE_PARAMETER] = MODES[mode]
-                key = run_key(parameters, mode, stop, step, algorithm, parameter_set, info.digest)
-                if key in keys:
-                    duplicates += 1
-                    continue
-                keys.add(key)
-                head = {"key": key, "mode": mode, **point, **values}
-                head.update({f"factor:{name}": f for name, f in factors.items()})
-                if samples is not None:
-                    head["sample"] = sample
-                head.update(typed_fixed)
-                head.update(stop_time=stop, step_size=step, algorithm=algorithm)
-                if parameter_set:
-                    head["parameter_set"] = parameter_set
-                runs.append(Run(key, mode, parameters, head, tuple(position)))
-    return Plan(runs, axes, mode_list, samples, stop, step, algorithm, parameter_set, columns, duplicates)
+    draws = Draws(seed, random_items, defaults) if samples is not None else None
+    # Samples differ unless every drawn value is pinned (LOW = HIGH): then one is run.
+    draw_count = 1 if samples is None or all(low == high for _, low, high, _ in random_items) else samples
+    plan = Plan(axes, mode_list, samples, stop, step, algorithm, parameter_set, columns, fixed=typed_fixed,
+                draws=draws, draw_count=draw_count, system=info.digest)
+    plan.duplicates = full * (samples or 1) * len(mode_list) - len(plan)
+    return plan

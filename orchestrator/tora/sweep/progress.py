@@ -26,7 +26,10 @@ class SweepProgress:
         self.reused = reused
         self.update(reused, 0)
 
-    def update(self, done: int, failed: int) -> None:
+    def update(self, done: int, failed: int, reused: int | None = None) -> None:
+        """``done`` runs of the plan have rows, ``reused`` of them (if given) from before."""
+        if reused is not None:
+            self.reused = reused
         if not self.enabled:
             return
         elapsed = clock.monotonic() - self.began

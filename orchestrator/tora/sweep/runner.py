@@ -9,11 +9,11 @@ import time as clock
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
+from typing import Iterator, Mapping
 
 from ...csvfile import LockedFile
 from ..system import resolve_system
-from .cluster import Cluster
+from .cluster import Cluster, check_scheduler, check_workers
 from .heatmap import write_heatmap
 from .journal import Journal, compact_journal, read_journal
 from .plan import Plan, Run, SystemInfo, plan_runs
@@ -86,7 +86,8 @@ def sweep(
 
     The runs are a :class:`SweepSpec` or its fields as keyword options.  Give a Dask ``client`` to reuse a cluster, else ``scheduler`` (an
     address) or ``workers`` (a LocalCluster of that many single-threaded processes,
-    default: one per core) is used and closed again.  A run that executes longer
+    default: one per core; more than this machine can run is refused, see
+    :func:`.cluster.check_workers`) is used and closed again.  A run that executes longer
     than ``timeout`` seconds becomes a ``failed: timeout`` row and its worker is
     restarted.  The output folder is locked while the sweep writes it.
     """
@@ -94,6 +95,10 @@ def sweep(
         raise SweepError(f"--timeout {timeout!r}: expected a positive number of seconds")
     if metric not in numeric_columns():
         raise SweepError(f"--metric {metric!r}: choose one of {', '.join(numeric_columns())}")
+    if client is None and scheduler is not None:
+        check_scheduler(scheduler)
+    elif client is None:
+        check_workers(workers)
     path = resolve_system(system)
     info = SystemInfo.read(path)
     plan = plan_runs(info, SweepSpec.of(spec, **options))
@@ -109,30 +114,29 @@ def sweep(
 def _locked_sweep(path, plan, out_dir, metric, client, scheduler, workers, progress, connect_timeout,
                   timeout) -> SweepResult:
     known = read_journal(out_dir)
-    rows: dict[str, dict] = {}
-    for run in plan.runs:
-        earlier = known.get(run.key)
-        if earlier is not None and earlier.get("status") == "ok":
-            rows[run.key] = {**run.head, **{k: v for k, v in earlier.items() if k not in run.head}}
-    reused = len(rows)
-    pending = [run for run in plan.runs if run.key not in rows]
+    rows: dict[int, dict] = {}  # plan index -> row, of this sweep's runs finished so far
+    pending = _Pending(plan, known, rows)
     began = clock.perf_counter()
     worker_count = 0
-    bar = SweepProgress(len(plan.runs), enabled=progress)
+    bar = SweepProgress(len(plan), enabled=progress)
     executed = 0
-    if pending:
+    first = pending.next()
+    if first is not None:
+        pending.hold(first)
         cluster = Cluster(client, scheduler, workers, connect_timeout)
         journal = Journal(out_dir)
+        stopped = True
         try:
-            executed, worker_count = _execute(cluster, path, plan, pending, rows, journal, bar, reused,
-                                              connect_timeout, timeout)
+            executed, worker_count = _execute(cluster, path, plan, pending, rows, journal, bar, connect_timeout,
+                                              timeout)
+            stopped = False
         finally:
             journal.close()
             bar.close()
-            cluster.close()
+            cluster.close(quick=stopped)
             written = _finish(plan, rows, known, out_dir)
     else:
-        bar.start(reused)
+        bar.start(pending.reused)
         bar.close()
         written = _finish(plan, rows, known, out_dir)
     files = {"csv": out_dir / CSV_FILE, "parquet": out_dir / PARQUET_FILE, "journal": out_dir / JOURNAL}
@@ -140,13 +144,56 @@ def _locked_sweep(path, plan, out_dir, metric, client, scheduler, workers, progr
     if heatmap is not None:
         files["heatmap"] = heatmap
     failed_total = int(sum(1 for row in rows.values() if row.get("status") != "ok"))
-    return SweepResult(written, len(plan.runs), executed, reused, failed_total, clock.perf_counter() - began,
+    return SweepResult(written, len(plan), executed, pending.reused, failed_total, clock.perf_counter() - began,
                        worker_count, files, plan.duplicates)
 
 
-def _execute(cluster: Cluster, path: Path, plan: Plan, pending: list[Run], rows: dict, journal: Journal,
-             bar: SweepProgress, reused: int, connect_timeout: float, run_timeout: float) -> tuple[int, int]:
-    """Submit the pending runs, journal each row as it arrives; (runs done, workers)."""
+class _Pending:
+    """The runs still to do, in plan order, made one at a time; a run the journal
+    holds as ``ok`` is taken into ``rows`` on the way (resume) and counted."""
+
+    def __init__(self, plan: Plan, known: Mapping[str, dict], rows: dict[int, dict]) -> None:
+        self._runs = iter(plan.runs)
+        self._known, self._rows = known, rows
+        self._held: Run | None = None
+        self.reused = 0
+
+    def hold(self, run: Run) -> None:
+        """Give ``run`` (just taken) again next time."""
+        self._held = run
+
+    def next(self) -> Run | None:
+        """The next run to do, None when there is none."""
+        if self._held is not None:
+            run, self._held = self._held, None
+            return run
+        for run in self._runs:
+            earlier = self._known.get(run.key)
+            if earlier is None or earlier.get("status") != "ok":
+                return run
+            self._rows[run.index] = {**run.head, **{k: v for k, v in earlier.items() if k not in run.head}}
+            self.reused += 1
+        return None
+
+    def __iter__(self) -> Iterator[Run]:
+        return self
+
+    def __next__(self) -> Run:
+        run = self.next()
+        if run is None:
+            raise StopIteration
+        return run
+
+
+#: Runs submitted ahead per worker thread: enough that no worker waits for the client,
+#: few enough that the client's memory does not grow with the sweep.
+IN_FLIGHT_PER_WORKER = 4
+
+
+def _execute(cluster: Cluster, path: Path, plan: Plan, pending: _Pending, rows: dict, journal: Journal,
+             bar: SweepProgress, connect_timeout: float, run_timeout: float) -> tuple[int, int]:
+    """Submit the pending runs a window at a time, journal each row as it arrives;
+    (runs done, workers)."""
     client = cluster.client
     try:
         client.wait_for_workers(1, timeout=connect_timeout)
@@ -154,28 +201,26 @@ def _execute(cluster: Cluster, path: Path, plan: Plan, pending: list[Run], rows:
         raise SweepError(f"no Dask worker joined within {connect_timeout:g} s ({one_line(error)})") from None
     worker_count = len(client.nthreads())
     plugin_name, system = _share_system(cluster, path)
-    futures = {}
     tag = uuid.uuid4().hex[:8]
-    for run in pending:
+
+    def submit(run: Run):
         task = run.task(plan.stop_time, plan.step_size, plan.algorithm, plan.parameter_set)
         task.update(system)
-        future = client.submit(run_point, task, key=f"tora-sweep-{run.key}-{tag}", pure=False, retries=0)
-        futures[future] = run
+        return client.submit(run_point, task, key=f"tora-sweep-{tag}-{run.index}-{run.key}", pure=False, retries=0)
+
     executed = failed = 0
-    bar.start(reused)
+    bar.start(len(rows))
+    flight = _Flight(client, submit, pending, run_timeout, connect_timeout)
     try:
-        for future, result in _results(client, futures, run_timeout, connect_timeout):
-            run = futures.pop(future)
+        for run, result in flight.results():
             row = {**run.head, **result}
-            rows[run.key] = row
+            rows[run.index] = row
             journal.append(row)
             executed += 1
             failed += row["status"] != "ok"
-            bar.update(reused + executed, failed)
-            future.release()
+            bar.update(len(rows), failed, pending.reused)
     finally:
-        for future in futures:
-            future.cancel()
+        flight.cancel()
         if plugin_name is not None:
             try:
                 client.unregister_worker_plugin(plugin_name)
@@ -188,55 +233,105 @@ def _failed_row(status: str) -> dict:
     return {"status": f"failed: {status}", "wall_time": float("nan"), "sim_wall_time": float("nan"), "worker": ""}
 
 
-def _results(client, futures: dict, timeout: float, connect_timeout: float):
-    """(future, result columns) as the runs finish; a run that has executed longer
-    than ``timeout`` s on its worker (the workers' own task start times) is given up:
-    a ``failed: timeout`` row, its worker process ended (a hung FMU cannot be stopped
-    otherwise; a nanny starts a new one).  Runs still waiting when no worker has been
-    connected for ``connect_timeout`` s fail too."""
-    from dask.distributed import wait
+class _Flight:
+    """The runs on the cluster: at most :data:`IN_FLIGHT_PER_WORKER` per worker thread
+    submitted at a time, the next ones as earlier ones finish.
 
-    waiting = dict(futures)
-    by_key = {future.key: future for future in waiting}
-    lonely = None  # since when no worker is connected
-    poll = min(1.0, timeout / 4)
-    while waiting:
-        try:
-            done, _ = wait(list(waiting), timeout=poll, return_when="FIRST_COMPLETED")
-        except TimeoutError:
-            done = set()
-        for future in done:
-            waiting.pop(future)
+    A run that has executed longer than ``timeout`` s on its worker (the workers' own
+    task start times) is given up: a ``failed: timeout`` row, its worker process ended
+    (a hung FMU cannot be stopped otherwise; a nanny starts a new one).  Runs still
+    waiting when no worker has been connected for ``connect_timeout`` s fail too."""
+
+    def __init__(self, client, submit, pending: Iterator[Run], timeout: float, connect_timeout: float) -> None:
+        self.client, self.submit, self.pending = client, submit, pending
+        self.timeout, self.connect_timeout = timeout, connect_timeout
+        self.waiting: dict = {}  # future -> run
+        self.by_key: dict = {}  # future key -> future
+        self.window = IN_FLIGHT_PER_WORKER * max(1, sum(client.nthreads().values()))
+
+    def _fill(self) -> None:
+        while len(self.waiting) < self.window:
+            run = next(self.pending, None)
+            if run is None:
+                return
+            future = self.submit(run)
+            self.waiting[future] = run
+            self.by_key[future.key] = future
+
+    def _take(self, future):
+        self.by_key.pop(future.key, None)
+        return self.waiting.pop(future)
+
+    def results(self) -> Iterator[tuple[Run, dict]]:
+        """(run, result columns) as the runs finish."""
+        from dask.distributed import wait
+
+        lonely = None  # since when no worker is connected
+        poll = min(1.0, self.timeout / 4)
+        self._fill()
+        while self.waiting:
             try:
-                yield future, future.result()
-            except Exception as error:  # the worker died, the task could not be unpickled, ...
-                yield future, _failed_row(one_line(error))
-        if done:
-            continue
-        try:
-            executing = client.run(executing_seconds)
-        except Exception:  # a worker going away: look again at the next poll
-            continue
+                done, _ = wait(list(self.waiting), timeout=poll, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            for future in done:
+                run = self._take(future)
+                try:
+                    result = future.result()
+                except Exception as error:  # the worker died, the task could not be unpickled, ...
+                    result = _failed_row(one_line(error))
+                future.release()
+                yield run, result
+            self._fill()
+            if done:
+                continue
+            try:
+                threads = self.client.nthreads()
+                executing = self.client.run(executing_seconds)
+            except Exception:  # a worker going away: look again at the next poll
+                continue
+            self.window = IN_FLIGHT_PER_WORKER * max(1, sum(threads.values()))
+            yield from self._timed_out(executing)
+            if not threads:
+                lonely = lonely if lonely is not None else clock.monotonic()
+                if clock.monotonic() - lonely > self.connect_timeout:
+                    yield from self._abandon()
+            else:
+                lonely = None
+            self._fill()
+
+    def _timed_out(self, executing: Mapping[str, Mapping[str, float]]) -> Iterator[tuple[Run, dict]]:
         for worker, seconds in executing.items():
             for key, elapsed in seconds.items():
-                future = by_key.get(key)
-                if future in waiting and elapsed > timeout:
-                    waiting.pop(future)
+                future = self.by_key.get(key)
+                if future in self.waiting and elapsed > self.timeout:
+                    run = self._take(future)
                     future.cancel()
-                    yield future, {**_failed_row(f"timeout (still running after {timeout:g} s)"), "worker": worker}
+                    yield run, {**_failed_row(f"timeout (still running after {self.timeout:g} s)"), "worker": worker}
                     try:  # its nanny starts a fresh one (a graceful restart would wait for the hung task)
-                        client.run(exit_at_once, workers=[worker], wait=False)
+                        self.client.run(exit_at_once, workers=[worker], wait=False)
                     except Exception:  # already gone
                         pass
-        if not client.nthreads():
-            lonely = lonely if lonely is not None else clock.monotonic()
-            if clock.monotonic() - lonely > connect_timeout:
-                for future in list(waiting):
-                    waiting.pop(future)
-                    future.cancel()
-                    yield future, _failed_row(f"no worker left for {connect_timeout:g} s")
-        else:
-            lonely = None
+
+    def _abandon(self) -> Iterator[tuple[Run, dict]]:
+        """No worker is left: the runs submitted fail, the others are not submitted (the
+        sweep ends; a rerun into the same folder does them)."""
+        status = f"no worker left for {self.connect_timeout:g} s"
+        self.pending = iter(())
+        for future in list(self.waiting):
+            run = self._take(future)
+            future.cancel()
+            yield run, _failed_row(status)
+
+    def cancel(self) -> None:
+        """Cancel what is still on the cluster (an interrupted or failed sweep)."""
+        if self.waiting:
+            try:
+                self.client.cancel(list(self.waiting))
+            except Exception:  # the cluster is going away anyway
+                pass
+            self.waiting.clear()
+            self.by_key.clear()
 
 
 def _share_system(cluster: Cluster, path: Path) -> tuple[str | None, dict[str, str]]:
@@ -265,12 +360,12 @@ def _share_system(cluster: Cluster, path: Path) -> tuple[str | None, dict[str, s
     return plugin_name, {"system_file": name}
 
 
-def _finish(plan: Plan, rows: Mapping[str, dict], known: Mapping[str, dict], out_dir: Path) -> Table:
+def _finish(plan: Plan, rows: Mapping[int, dict], known: Mapping[str, dict], out_dir: Path) -> Table:
     """Tables of this sweep (plan order) and the journal compacted to one row per key;
     returns the table."""
-    written = Table([rows[run.key] for run in plan.runs if run.key in rows], plan.columns)
+    written = Table([rows[index] for index in sorted(rows)], plan.columns)
     write_tables(written, out_dir)
     merged = dict(known)
-    merged.update(rows)
+    merged.update((row["key"], row) for row in rows.values())
     compact_journal(out_dir, merged)
     return written

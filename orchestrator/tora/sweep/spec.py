@@ -4,17 +4,18 @@ command-line forms, the output's names and its metric columns."""
 from __future__ import annotations
 
 import math
+import operator
+from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
-
-import numpy as np
 
 from ...protocol import MasterError
 from ..constants import AXES, MODES
 
 __all__ = [
     "AXIS_METRICS",
+    "LinearAxis",
     "DEFAULT_RUN_TIMEOUT",
     "LOCK_FILE",
     "DEFAULT_METRIC",
@@ -132,8 +133,51 @@ def _number(text: str, what: str) -> float:
     return value
 
 
-def parse_values(text: str, label: str | None = None) -> list[object]:
-    """'START:STOP:COUNT' -> COUNT floats from START to STOP inclusive; 'a,b,c' -> the
+class LinearAxis(SequenceABC):
+    """COUNT evenly spaced floats from START to STOP, both included, exactly as
+    ``numpy.linspace`` gives them, each computed when asked for: ``--grid
+    NAME=0:1:10000000`` costs no memory."""
+
+    def __init__(self, start: float, stop: float, count: int) -> None:
+        self.start, self.stop, self.count = float(start), float(stop), int(count)
+        self._div = self.count - 1
+        self._step = (self.stop - self.start) / self._div if self._div > 0 else math.nan
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(self.count))]
+        index = operator.index(index)
+        if index < 0:
+            index += self.count
+        if not 0 <= index < self.count:
+            raise IndexError(f"value {index} of {self.count}")
+        if self._div > 0 and index == self._div:
+            return self.stop  # linspace sets the last value to STOP exactly
+        if self._div <= 0:
+            return self.start
+        if self._step == 0:  # denormal spacing: linspace scales by the fraction instead
+            return index / self._div * (self.stop - self.start) + self.start
+        return index * self._step + self.start
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, LinearAxis):
+            return (self.start, self.stop, self.count) == (other.start, other.stop, other.count)
+        if isinstance(other, SequenceABC) and not isinstance(other, str):
+            return len(other) == self.count and all(a == b for a, b in zip(self, other))
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]  # equal to lists, which are not hashable
+
+    def __repr__(self) -> str:
+        return f"LinearAxis({self.start!r}, {self.stop!r}, {self.count})"
+
+
+def parse_values(text: str, label: str | None = None) -> Sequence[object]:
+    """'START:STOP:COUNT' -> COUNT floats from START to STOP inclusive (a
+    :class:`LinearAxis`, each value made when asked for); 'a,b,c' -> the
     strings a, b, c (typed later by the FMU variable); a single value -> [value].
     ``label`` starts error messages (default: the text)."""
     label = label or repr(text)
@@ -150,7 +194,7 @@ def parse_values(text: str, label: str | None = None) -> list[object]:
             raise SweepError(f"{label}: COUNT must be at least 1")
         if count == 1 and start != stop:
             raise SweepError(f"{label}: one value cannot span {start:g} to {stop:g}")
-        return [float(v) for v in np.linspace(start, stop, count)]
+        return LinearAxis(start, stop, count)
     values = [part.strip() for part in text.split(",")]
     if any(not value for value in values):
         raise SweepError(f"{label}: empty value in the list")
