@@ -114,3 +114,269 @@ def test_sigterm_stops_a_cli_sweep_with_130_and_leaves_no_temporary_files(system
     assert process.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
     assert _files(scratch, "*") == []
+
+
+# -- memory bounded by the runs in flight, --workers and --scheduler checked, quick stops -------------------
+HUGE_GRID = "controller.Ac1=-2:-0.25:10000000"
+#: Runs the peak memory of the CLI in this process (VmHWM: its own peak, not the parent's).
+PEAK_PROBE = ("import sys\nfrom orchestrator.tora.cli import main\ncode = main(sys.argv[1:])\n"
+              "peak = next(int(line.split()[1]) for line in open('/proc/self/status') if line.startswith('VmHWM:'))\n"
+              "print(peak // 1024)\nsys.exit(code)")
+
+
+@pytest.fixture(scope="module")
+def native_system(built) -> Path:
+    """The all-native closed loop: the quickest runs there are."""
+    return built / "ToraClosedLoopNative.ssp"
+
+
+def _lines(path: Path) -> int:
+    return len(path.read_bytes().splitlines()) if path.exists() else 0
+
+
+def _processes_mentioning(text: str) -> list[int]:
+    """PIDs whose command line contains ``text`` (forked sweep workers keep the client's)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if text.encode() in (entry / "cmdline").read_bytes():
+                    found.append(int(entry.name))
+            except OSError:  # gone meanwhile
+                pass
+    return found
+
+
+def _start_sweep(arguments: list[str], scratch: Path, probe: bool = False) -> subprocess.Popen:
+    """The CLI sweep as a child with its own TMPDIR; SIGINT reaches it as Ctrl-C would
+    (a test run in the background may have inherited SIGINT ignored)."""
+    head = [sys.executable, "-c", PEAK_PROBE] if probe else [sys.executable, "-m", "orchestrator.tora.cli"]
+    return subprocess.Popen([*head, "sweep", *arguments, "--no-progress"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=os.environ | {"TMPDIR": str(scratch)},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
+def _quick() -> float:
+    """Seconds a stop may take: 5 on a quiet machine (about 1 s is typical), up to 4x
+    that when the machine runs more than a process per core (the stop's own work is
+    a few hundred ms of CPU, which then takes longer to get)."""
+    load = os.getloadavg()[0] / len(os.sched_getaffinity(0))
+    return 5.0 * min(4.0, max(1.0, load))
+
+
+def _stop(process: subprocess.Popen, number: int) -> tuple[str, str, float]:
+    began = time.monotonic()
+    process.send_signal(number)
+    try:
+        out, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    return out, err, time.monotonic() - began
+
+
+def test_a_ten_million_point_sweep_stays_small_writes_rows_at_once_and_stops_quickly(native_system, tmp_path):
+    scratch, out = tmp_path / "scratch", tmp_path / "huge"
+    scratch.mkdir()
+    process = _start_sweep(["--system", str(native_system), "--grid", HUGE_GRID, "--stop-time", "0.01",
+                            "--workers", "1", "--out", str(out)], scratch, probe=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and _lines(out / JOURNAL) < 3 and process.poll() is None:
+            time.sleep(0.1)
+        rows_before_stop = _lines(out / JOURNAL)
+        assert rows_before_stop >= 3, "no rows in runs.jsonl within 60 s"
+    finally:
+        stdout, err, seconds = _stop(process, signal.SIGTERM)
+    assert process.returncode == 130, err
+    assert err.splitlines() == ["tora-cosim: interrupted (stopped by signal SIGTERM); rows up to the interruption "
+                                "are kept"], err
+    assert seconds < _quick(), seconds
+    peak_mb = int(stdout.split()[-1])
+    assert peak_mb < 300, peak_mb
+    rows = [json.loads(line) for line in (out / JOURNAL).read_text().splitlines()]
+    assert len(rows) >= rows_before_stop and all(row["status"] == "ok" for row in rows)
+    assert sorted(row["controller.Ac1"] for row in rows)[:3] == [-2.0, -2 + 1.75 / 9999999, -2 + 2 * (1.75 / 9999999)]
+    assert _files(scratch, "*") == []
+
+
+@pytest.mark.parametrize("number", [signal.SIGINT, signal.SIGTERM])
+def test_stopping_the_most_workers_allowed_while_they_start_is_quick_and_quiet(native_system, tmp_path, number):
+    from orchestrator.tora.sweep.cluster import worker_limit
+
+    workers = min(worker_limit()[0], 8)
+    scratch, out = tmp_path / "scratch", tmp_path / "many"
+    scratch.mkdir()
+    process = _start_sweep(["--system", str(native_system), "--grid", HUGE_GRID, "--stop-time", "0.01",
+                            "--workers", str(workers), "--out", str(out)], scratch)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not _files(scratch, "worker-*") and process.poll() is None:
+            time.sleep(0.02)  # Dask's scratch folder of the first worker: they are starting
+        assert _files(scratch, "worker-*"), "no worker started within 60 s"
+    finally:
+        _, err, seconds = _stop(process, number)
+    assert process.returncode == 130, err
+    assert len(err.splitlines()) == 1 and "interrupted" in err, err
+    assert seconds < _quick(), seconds
+    assert _files(scratch, "*") == []
+    time.sleep(0.5)  # killed workers are reaped by init
+    assert _processes_mentioning(str(out)) == []
+
+
+def _cli(arguments: list[str], capsys) -> tuple[int, str]:
+    from orchestrator.tora.cli import main
+
+    code = main(["sweep", *arguments, "--no-progress"])
+    return code, capsys.readouterr().err.strip()
+
+
+@pytest.fixture
+def no_cluster(monkeypatch):
+    """A sweep that tries to start or reach a cluster fails the test at once."""
+    import dask.distributed
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the sweep started a cluster")
+
+    monkeypatch.setattr(dask.distributed, "LocalCluster", refuse)
+    monkeypatch.setattr(dask.distributed, "Client", refuse)
+
+
+def test_a_thousand_workers_are_refused_in_one_line(native_system, tmp_path, capsys, no_cluster):
+    from orchestrator.tora.sweep.cluster import worker_limit
+
+    code, err = _cli(["--system", str(native_system), "--grid", "plant.m=1,2", "--stop-time", "0.1",
+                      "--workers", "1000", "--out", str(tmp_path / "s")], capsys)
+    limit = worker_limit()[0]
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert f"--workers 1000: this machine runs at most {limit} local worker process(es)" in err
+    assert not (tmp_path / "s").exists()
+
+
+def test_the_worker_limit_follows_cores_and_memory(monkeypatch):
+    from orchestrator.tora.sweep import cluster
+    from orchestrator.tora.sweep.spec import SweepError
+
+    monkeypatch.setattr(cluster, "usable_cores", lambda: 2)
+    monkeypatch.setattr(cluster, "available_memory", lambda: 64 * 2**30)
+    assert cluster.check_workers(None) == 2 and cluster.check_workers(8) == 8
+    with pytest.raises(SweepError, match=r"at most 8 .*\(2 usable core\(s\) x 4\); give --workers 8 or fewer"):
+        cluster.check_workers(9)
+    monkeypatch.setattr(cluster, "available_memory", lambda: 1 * 2**30)  # room for 2 workers of 400 MiB
+    assert cluster.check_workers(2) == 2
+    with pytest.raises(SweepError, match=r"at most 2 .*1\.0 GiB of available memory at 400 MiB per worker"):
+        cluster.check_workers(3)
+    monkeypatch.setattr(cluster, "available_memory", lambda: 100 * 2**20)  # short of memory: one, not none
+    assert cluster.check_workers(None) == 1
+    for bad in (0, -3):
+        with pytest.raises(SweepError, match="--workers must be at least 1"):
+            cluster.check_workers(bad)
+
+
+def test_the_machine_is_read_from_the_system():
+    from orchestrator.tora.sweep.cluster import available_memory, usable_cores
+
+    assert usable_cores() == len(os.sched_getaffinity(0))
+    meminfo = Path("/proc/meminfo").read_text()
+    expected = next(int(line.split()[1]) * 1024 for line in meminfo.splitlines() if line.startswith("MemAvailable:"))
+    assert abs(available_memory() - expected) < 256 * 2**20  # read a moment later
+
+
+@pytest.mark.parametrize("address, reason", [
+    ("tcp://127.0.0.1:notaport", "the port is not a number"),
+    ("http://127.0.0.1:8786", "unknown scheme 'http'"),
+    ("tcp://127.0.0.1", "missing port number"),
+    ("tcp://127.0.0.1:0", "port 0 is outside 1-65535"),
+    ("tcp://:8786", "no host"),
+    ("", "no address"),
+])
+def test_a_bad_scheduler_address_is_one_line_and_exit_2(native_system, tmp_path, capsys, no_cluster, address,
+                                                        reason):
+    code, err = _cli(["--system", str(native_system), "--grid", "plant.m=1,2", "--stop-time", "0.1",
+                      "--scheduler", address, "--out", str(tmp_path / "s")], capsys)
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert err.startswith(f"tora-cosim: error: --scheduler {address!r}: {reason}") and "tcp://HOST:PORT" in err
+    assert not (tmp_path / "s").exists()
+
+
+# -- the lazy plan ------------------------------------------------------------------------------------------
+def test_a_huge_grid_is_planned_without_making_its_runs(native_system):
+    import tracemalloc
+
+    import numpy as np
+
+    from orchestrator.tora.sweep import SystemInfo, plan_runs, run_key
+
+    info = SystemInfo.read(native_system)
+    tracemalloc.start()
+    try:
+        began = time.perf_counter()
+        plan = plan_runs(info, grid=[("controller.Ac1", "-2:-0.25:10000000"), ("controller.adaptive", "true,false")],
+                         stop_time=0.01)
+        runs = plan.runs
+        last, middle = runs[-1], runs[10_000_001]
+        seconds, peak = time.perf_counter() - began, tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(plan) == len(runs) == 20_000_000 and plan.duplicates == 0
+    assert peak < 2**20 and seconds < 2, (peak, seconds)
+    expected = float(np.linspace(-2, -0.25, 10_000_000)[5_000_000])
+    assert middle.index == 10_000_001 and middle.grid_position == (5_000_000, 1)
+    assert middle.parameters == {"controller.Ac1": expected, "controller.adaptive": False}
+    assert middle.key == run_key(middle.parameters, "default", 0.01, 0.001, "gauss-seidel", None, info.digest)
+    assert last.parameters == {"controller.Ac1": -0.25, "controller.adaptive": False}
+
+
+def test_the_nth_run_is_the_nth_of_the_full_product(native_system):
+    import numpy as np
+
+    from orchestrator.tora.sweep import SystemInfo, plan_runs, run_key
+
+    info = SystemInfo.read(native_system)
+    plan = plan_runs(info, grid=[("plant.m", "1.5:2.5:3"), ("controller.Lambda", "3,4,3.0")],
+                     uniform={"controller.Ac1": (-2.0, -1.0)}, samples=3, seed=5, modes="adaptive,non_adaptive",
+                     stop_time=0.01)
+    unit = np.random.default_rng(5).random((3, 1))
+    expected = []
+    for m in np.linspace(1.5, 2.5, 3):
+        for value in (3.0, 4.0):  # 3.0 repeats 3: run once
+            for sample in range(3):
+                for mode in ("adaptive", "non_adaptive"):
+                    expected.append(({"plant.m": float(m), "controller.Lambda": value,
+                                      "controller.Ac1": float(-2.0 + unit[sample, 0]),
+                                      "controller.adaptive": mode == "adaptive"}, mode, sample))
+    assert len(plan) == len(expected) == 36 and plan.duplicates == 18
+    by_index = [plan.runs[i] for i in range(len(plan))]
+    assert [run.key for run in by_index] == [run.key for run in plan.runs] == [run.key for run in plan.runs[:]]
+    for run, (parameters, mode, sample) in zip(by_index, expected):
+        assert (run.parameters, run.mode, run.head["sample"]) == (parameters, mode, sample)
+        assert run.key == run_key(parameters, mode, 0.01, 0.001, "gauss-seidel", None, info.digest)
+
+
+def test_samples_are_drawn_on_demand_across_chunks():
+    import numpy as np
+
+    from orchestrator.tora.sweep.plan import Draws
+
+    draws = Draws(11, [("a.x", 0.0, 1.0, False), ("a.y", 2.0, 4.0, True)], {"a.y": 3.0})
+    unit = np.random.default_rng(11).random((2 * Draws.CHUNK + 5, 2))
+    for sample in (2 * Draws.CHUNK + 4, 0, Draws.CHUNK - 1, Draws.CHUNK, 7):
+        values, factors = draws(sample)
+        assert values["a.x"] == float(unit[sample, 0])
+        assert factors["a.y"] == float(2.0 + 2.0 * unit[sample, 1]) and values["a.y"] == 3.0 * factors["a.y"]
+
+
+def test_resume_skips_finished_runs_as_it_goes(native_system):
+    from orchestrator.tora.sweep import SystemInfo, plan_runs
+    from orchestrator.tora.sweep.runner import _Pending
+
+    info = SystemInfo.read(native_system)
+    plan = plan_runs(info, grid={"controller.Ac1": HUGE_GRID.partition("=")[2]}, stop_time=0.01)
+    known = {plan.runs[i].key: {"key": plan.runs[i].key, "status": "ok", "wall_time": float(i)} for i in (0, 1, 3, 4)}
+    known[plan.runs[2].key] = {"key": plan.runs[2].key, "status": "failed: refused"}
+    rows: dict[int, dict] = {}
+    pending = _Pending(plan, known, rows)
+    assert [next(pending).index for _ in range(3)] == [2, 5, 6]  # the failed run again, then new ones
+    assert pending.reused == 4 and sorted(rows) == [0, 1, 3, 4]
+    assert rows[3]["wall_time"] == 3.0 and rows[3]["controller.Ac1"] == plan.runs[3].head["controller.Ac1"]

@@ -18,6 +18,7 @@ sweeps in one process).
 from __future__ import annotations
 
 import logging
+import multiprocessing
 import os
 import shutil
 import signal
@@ -151,13 +152,19 @@ def _import_what_runs_need() -> None:
     library()
 
 
-class _InterruptedSyncFilter(logging.Filter):
-    """Drops tornado's report of a Dask defect (distributed 2026.11): a Ctrl-C or
-    SIGTERM that reaches ``distributed.utils.sync`` before its coroutine has started
-    makes the ``cancel`` callback it schedules fail with a NameError, which tornado
-    logs with its traceback; the stop itself is unaffected."""
+class _StopFilter(logging.Filter):
+    """Keeps the event loop's tracebacks of a stopped sweep off the terminal: once
+    :attr:`stopping` is set, everything (nannies whose worker was killed while it
+    started, "Nanny failed to start"); before, a Dask defect (distributed 2026.11): a
+    Ctrl-C or SIGTERM that reaches ``distributed.utils.sync`` before its coroutine
+    has started makes the ``cancel`` callback it schedules fail with a NameError,
+    which tornado logs with its traceback; the stop itself is unaffected."""
+
+    stopping = False
 
     def filter(self, record: logging.LogRecord) -> bool:
+        if self.stopping:
+            return False
         error = record.exc_info[1] if record.exc_info else None
         if not isinstance(error, NameError) or error.__traceback__ is None:
             return True
@@ -168,8 +175,10 @@ class _InterruptedSyncFilter(logging.Filter):
         return not (code.co_name == "cancel" and Path(code.co_filename).match("distributed/utils.py"))
 
 
-#: tornado's logger of failed loop callbacks.
-CALLBACK_LOGGER = "tornado.application"
+#: The name Dask's nannies give their worker processes.
+WORKER_PROCESS_NAME = "Dask Worker process"
+#: The loggers of failed event-loop callbacks (tornado's, asyncio's).
+LOOP_LOGGERS = ("tornado.application", "asyncio")
 
 
 class Cluster:
@@ -186,8 +195,9 @@ class Cluster:
         self.client, self.cluster, self.owned = client, None, client is None
         #: A folder on the workers' own disk (a local cluster's), else None.
         self.shared_folder: Path | None = None
-        self._filter = _InterruptedSyncFilter()
-        logging.getLogger(CALLBACK_LOGGER).addFilter(self._filter)
+        self._filter = _StopFilter()
+        for name in LOOP_LOGGERS:
+            logging.getLogger(name).addFilter(self._filter)
         if client is None:
             try:
                 self._open(scheduler, workers, timeout)
@@ -223,23 +233,26 @@ class Cluster:
     def _start_local(self, local_cluster, client, count: int, timeout: float) -> None:
         import dask
 
-        self._config = dask.config.set({"temporary-directory": self._scratch})  # the scheduler's too
-        with dask.config.set({"distributed.worker.multiprocessing-method": START_METHOD, **QUIETER_MONITORS}):
-            self.cluster = local_cluster(
-                env={"TMPDIR": self._scratch, SCRATCH_VARIABLE: self._scratch},
-                local_directory=self._scratch,
-                n_workers=0,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address="127.0.0.1:0",  # no fixed port (without bokeh only /health etc.)
-                # Worker failures become rows; their logs (tracebacks of a worker losing its
-                # scheduler while an interrupted sweep shuts down) only with --debug.
-                silence_logs=logging.ERROR if logging.getLogger().isEnabledFor(logging.DEBUG) else logging.CRITICAL,
-            )
-            self.client = client(self.cluster, timeout=f"{timeout}s")
-            self.cluster.scale(count)
-            self.client.wait_for_workers(count, timeout=timeout)
+        # Held until close: workers still starting when a sweep is stopped must fork too.
+        self._config = dask.config.set({"temporary-directory": self._scratch,  # the scheduler's too
+                                        "distributed.worker.multiprocessing-method": START_METHOD,
+                                        **QUIETER_MONITORS})
+        self._children_before = {child.pid for child in multiprocessing.active_children()}
+        self.cluster = local_cluster(
+            env={"TMPDIR": self._scratch, SCRATCH_VARIABLE: self._scratch},
+            local_directory=self._scratch,
+            n_workers=0,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",  # no fixed port (without bokeh only /health etc.)
+            # Worker failures become rows; their logs (tracebacks of a worker losing its
+            # scheduler while an interrupted sweep shuts down) only with --debug.
+            silence_logs=logging.ERROR if logging.getLogger().isEnabledFor(logging.DEBUG) else logging.CRITICAL,
+        )
+        self.client = client(self.cluster, timeout=f"{timeout}s")
+        self.cluster.scale(count)
+        self.client.wait_for_workers(count, timeout=timeout)
 
     def _quiet(self) -> None:
         """Keep the local scheduler's and nannies' INFO lines out of a CLI at WARNING
@@ -252,41 +265,54 @@ class Cluster:
     def _kill_local_workers(self) -> None:
         """End every local worker process now (SIGKILL) and keep the nannies from
         starting new ones: what a stopped sweep's workers were running is discarded
-        anyway, and a graceful close waits for every run and nanny in turn."""
+        anyway, and a graceful close waits for every run and nanny in turn.  Worker
+        processes no nanny knows yet (still starting) are found among this process's
+        children started since the cluster was made."""
         nannies = list(getattr(self.cluster, "workers", {}).values()) if self.cluster is not None else []
         for nanny in nannies:
             try:
                 nanny.close_gracefully(reason="sweep-stopped")  # no restart of a worker that exits
             except Exception:  # pragma: no cover - a nanny that never started
                 pass
-        for nanny in nannies:
-            pid = getattr(nanny, "pid", None)
-            if pid:
-                try:
-                    os.kill(pid, signal.SIGKILL)
-                except OSError:  # gone already
-                    pass
+        pids = {getattr(nanny, "pid", None) for nanny in nannies}
+        before = getattr(self, "_children_before", None)
+        if before is not None:
+            pids |= {child.pid for child in multiprocessing.active_children()
+                     if child.pid not in before and child.name.startswith(WORKER_PROCESS_NAME)}
+        for pid in pids - {None}:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:  # gone already
+                pass
+
+    def _unfilter(self) -> None:
+        for name in LOOP_LOGGERS:
+            logging.getLogger(name).removeFilter(self._filter)
 
     def close(self, quick: bool = False) -> None:
         """Close the client and a local cluster and remove the scratch folder; ``quick``
-        (a stopped sweep): kill the local workers first, with Dask's messages about
-        their loss silenced and further stop signals held until the folder is gone."""
+        (a stopped sweep): kill the local workers first (and again after the close, for
+        any that were still starting), with Dask's messages about their loss silenced,
+        short timeouts, and further stop signals held until the folder is gone."""
         if not self.owned:
-            logging.getLogger(CALLBACK_LOGGER).removeFilter(self._filter)
+            self._unfilter()
             return
         held = _hold_stop_signals() if quick else {}
         try:
             if quick:
+                self._filter.stopping = True
                 logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
                 self._kill_local_workers()
-            timeout = 5 if quick else None
-            if self.client is not None:
-                self.client.close(**({"timeout": timeout} if timeout else {}))
-            if self.cluster is not None:
-                self.cluster.close(**({"timeout": timeout} if timeout else {}))
-        except Exception:
-            if not quick:
-                raise
+            for part, seconds in ((self.client, 2), (self.cluster, 3)):
+                if part is None:
+                    continue
+                try:
+                    part.close(**({"timeout": seconds} if quick else {}))
+                except Exception:
+                    if not quick:
+                        raise
+            if quick:
+                self._kill_local_workers()
         finally:
             if getattr(self, "_config", None) is not None:
                 self._config.__exit__(None, None, None)
@@ -296,7 +322,7 @@ class Cluster:
                 self._scratch = None
             if hasattr(self, "_old_level"):
                 logging.getLogger("distributed").setLevel(self._old_level)
-            logging.getLogger(CALLBACK_LOGGER).removeFilter(self._filter)
+            self._unfilter()
             for number, handler in held.items():
                 signal.signal(number, handler)
 

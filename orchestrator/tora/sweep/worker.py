@@ -75,9 +75,11 @@ def executing_seconds(dask_worker) -> dict[str, float]:
     return seconds
 
 
-def exit_at_once(dask_worker) -> None:
+async def exit_at_once(dask_worker) -> None:
     """On a worker (``client.run``): end the process now; the way to stop a run that
-    hangs inside an FMU (its nanny, if any, starts a fresh worker)."""
+    hangs inside an FMU (its nanny, if any, starts a fresh worker).  A coroutine:
+    ``client.run(..., wait=False)`` accepts nothing else, and it runs on the worker's
+    event loop, not in the thread that hangs."""
     os._exit(70)
 
 
