@@ -178,6 +178,8 @@ def _stop(process: subprocess.Popen, number: int) -> tuple[str, str, float]:
 def test_a_ten_million_point_sweep_stays_small_writes_rows_at_once_and_stops_quickly(native_system, tmp_path):
     scratch, out = tmp_path / "scratch", tmp_path / "huge"
     scratch.mkdir()
+    out.mkdir()
+    (out / "sweep.csv").write_text("key\nof an earlier sweep\n")
     process = _start_sweep(["--system", str(native_system), "--grid", HUGE_GRID, "--stop-time", "0.01",
                             "--workers", "1", "--out", str(out)], scratch, probe=True)
     try:
@@ -198,6 +200,7 @@ def test_a_ten_million_point_sweep_stays_small_writes_rows_at_once_and_stops_qui
     assert len(rows) >= rows_before_stop and all(row["status"] == "ok" for row in rows)
     assert sorted(row["controller.Ac1"] for row in rows)[:3] == [-2.0, -2 + 1.75 / 9999999, -2 + 2 * (1.75 / 9999999)]
     assert _files(scratch, "*") == []
+    assert not (out / "sweep.csv").exists()  # the journal has the rows; no stale table beside it
 
 
 @pytest.mark.parametrize("number", [signal.SIGINT, signal.SIGTERM])

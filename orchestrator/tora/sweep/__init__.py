@@ -45,6 +45,13 @@ back to the client, never the DataFrame.
 A failed run (a value the FMU refuses, a step that fails, a worker that dies) becomes a
 row with ``status = "failed: <one line>"`` and NaN metrics; it never stops the sweep.
 
+* **Size.** The plan is checked whole but each run is made from its index when it is
+  submitted, at most a few per worker thread at a time: memory follows the runs in
+  flight and the rows finished, not the size of the grid.  ``--workers`` is refused
+  above what the machine can run (:func:`.cluster.worker_limit`).  A stop (SIGINT,
+  SIGTERM, SIGHUP) kills the local workers, writes no tables and removes stale ones;
+  the journal holds every finished row.
+
 The package: :mod:`.spec` (options, parsing, columns), :mod:`.plan` (runs and keys),
 :mod:`.worker` (one run), :mod:`.journal` (resume), :mod:`.tables`, :mod:`.heatmap`,
 :mod:`.progress`, :mod:`.cluster` (Dask), :mod:`.runner` (the sweep), :mod:`.command`

@@ -125,16 +125,22 @@ def _locked_sweep(path, plan, out_dir, metric, client, scheduler, workers, progr
         pending.hold(first)
         cluster = Cluster(client, scheduler, workers, connect_timeout)
         journal = Journal(out_dir)
-        stopped = True
+        stopped, interrupted = True, False
         try:
             executed, worker_count = _execute(cluster, path, plan, pending, rows, journal, bar, connect_timeout,
                                               timeout)
             stopped = False
+        except KeyboardInterrupt:
+            interrupted = True
+            raise
         finally:
             journal.close()
             bar.close()
             cluster.close(quick=stopped)
-            written = _finish(plan, rows, known, out_dir)
+            if interrupted:
+                _drop_tables(out_dir)
+            else:
+                written = _finish(plan, rows, known, out_dir)
     else:
         bar.start(pending.reused)
         bar.close()
@@ -358,6 +364,15 @@ def _share_system(cluster: Cluster, path: Path) -> tuple[str | None, dict[str, s
     plugin_name = f"tora-sweep-system-{digest[:16]}"
     cluster.client.register_plugin(plugin, name=plugin_name)
     return plugin_name, {"system_file": name}
+
+
+def _drop_tables(out_dir: Path) -> None:
+    """An interrupted sweep: no tables (writing them costs time in proportion to the rows
+    done, and a stop must be quick), and none of an earlier sweep that no longer
+    describe the folder; every finished row is in the journal, from which a rerun
+    resumes and writes them."""
+    for path in [out_dir / CSV_FILE, out_dir / PARQUET_FILE, *out_dir.glob("heatmap_*.png")]:
+        path.unlink(missing_ok=True)
 
 
 def _finish(plan: Plan, rows: Mapping[int, dict], known: Mapping[str, dict], out_dir: Path) -> Table:
