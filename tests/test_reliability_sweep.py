@@ -203,6 +203,16 @@ def test_a_ten_million_point_sweep_stays_small_writes_rows_at_once_and_stops_qui
     assert not (out / "sweep.csv").exists()  # the journal has the rows; no stale table beside it
 
 
+def test_a_torn_journal_line_does_not_swallow_the_next_row(tmp_path):
+    from orchestrator.tora.sweep.journal import Journal
+
+    (tmp_path / JOURNAL).write_bytes(b'{"key": "aaaaaaaaaaaaaaaa", "status": "o')  # a sweep killed mid-write
+    journal = Journal(tmp_path)
+    journal.append({"key": "b" * 16, "status": "ok"})
+    journal.close()
+    assert read_journal(tmp_path) == {"b" * 16: {"key": "b" * 16, "status": "ok"}}
+
+
 @pytest.mark.parametrize("number", [signal.SIGINT, signal.SIGTERM])
 def test_stopping_the_most_workers_allowed_while_they_start_is_quick_and_quiet(native_system, tmp_path, number):
     from orchestrator.tora.sweep.cluster import worker_limit
@@ -376,10 +386,8 @@ def test_resume_skips_finished_runs_as_it_goes(native_system):
 
     info = SystemInfo.read(native_system)
     plan = plan_runs(info, grid={"controller.Ac1": HUGE_GRID.partition("=")[2]}, stop_time=0.01)
-    known = {plan.runs[i].key: {"key": plan.runs[i].key, "status": "ok", "wall_time": float(i)} for i in (0, 1, 3, 4)}
-    known[plan.runs[2].key] = {"key": plan.runs[2].key, "status": "failed: refused"}
-    rows: dict[int, dict] = {}
-    pending = _Pending(plan, known, rows)
+    finished = {plan.runs[i].key for i in (0, 1, 3, 4)}  # run 2 failed: not among them
+    done: dict[int, str] = {}
+    pending = _Pending(plan, finished, done)
     assert [next(pending).index for _ in range(3)] == [2, 5, 6]  # the failed run again, then new ones
-    assert pending.reused == 4 and sorted(rows) == [0, 1, 3, 4]
-    assert rows[3]["wall_time"] == 3.0 and rows[3]["controller.Ac1"] == plan.runs[3].head["controller.Ac1"]
+    assert pending.reused == 4 and done == {i: plan.runs[i].key for i in (0, 1, 3, 4)}

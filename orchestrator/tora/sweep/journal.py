@@ -15,8 +15,9 @@ __all__ = ["Journal", "compact_journal", "read_journal"]
 LOG = logging.getLogger("tora_cosim.sweep")
 
 
-def read_journal(out_dir: Path) -> dict[str, dict]:
-    """key -> the last row written for it (a torn last line is skipped)."""
+def read_journal(out_dir: Path, quiet: bool = False) -> dict[str, dict]:
+    """key -> the last row written for it (a torn last line is skipped; ``quiet``: no
+    warning about damaged lines, for a second reading)."""
     rows: dict[str, dict] = {}
     journal = out_dir / JOURNAL
     if journal.exists():
@@ -28,7 +29,7 @@ def read_journal(out_dir: Path) -> dict[str, dict]:
                     skipped.append(number)
                 else:
                     rows[row["key"]] = row
-        if skipped:
+        if skipped and not quiet:
             LOG.warning("%s: %d damaged or incomplete line(s) ignored (first: line %d); those runs are redone",
                         journal, len(skipped), skipped[0])
     elif (out_dir / PARQUET_FILE).exists():
@@ -72,6 +73,12 @@ class Journal:
     def __init__(self, out_dir: Path) -> None:
         self.path = out_dir / JOURNAL
         self._stream = open(self.path, "a", encoding="utf-8")
+        if self._stream.tell() > 0:  # a torn last line (a killed sweep) must not swallow the next row
+            with open(self.path, "rb") as stream:
+                stream.seek(-1, 2)
+                if stream.read(1) != b"\n":
+                    self._stream.write("\n")
+                    self._stream.flush()
 
     def append(self, row: Mapping[str, object]) -> None:
         self._stream.write(json.dumps({k: plain(v) for k, v in row.items()}) + "\n")

@@ -9,7 +9,7 @@ import time as clock
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator, Mapping
+from typing import Collection, Iterator, Mapping
 
 from ...csvfile import LockedFile
 from ..system import resolve_system
@@ -113,9 +113,11 @@ def sweep(
 
 def _locked_sweep(path, plan, out_dir, metric, client, scheduler, workers, progress, connect_timeout,
                   timeout) -> SweepResult:
-    known = read_journal(out_dir)
-    rows: dict[int, dict] = {}  # plan index -> row, of this sweep's runs finished so far
-    pending = _Pending(plan, known, rows)
+    finished = {key for key, row in read_journal(out_dir).items() if row.get("status") == "ok"}
+    # plan index -> key of this sweep's runs with a row in the journal (reused or run here):
+    # the rows themselves are read back for the tables at the end, not held meanwhile.
+    done: dict[int, str] = {}
+    pending = _Pending(plan, finished, done)
     began = clock.perf_counter()
     worker_count = 0
     bar = SweepProgress(len(plan), enabled=progress)
@@ -127,7 +129,7 @@ def _locked_sweep(path, plan, out_dir, metric, client, scheduler, workers, progr
         journal = Journal(out_dir)
         stopped, interrupted = True, False
         try:
-            executed, worker_count = _execute(cluster, path, plan, pending, rows, journal, bar, connect_timeout,
+            executed, worker_count = _execute(cluster, path, plan, pending, done, journal, bar, connect_timeout,
                                               timeout)
             stopped = False
         except KeyboardInterrupt:
@@ -140,11 +142,11 @@ def _locked_sweep(path, plan, out_dir, metric, client, scheduler, workers, progr
             if interrupted:
                 _drop_tables(out_dir)
             else:
-                written = _finish(plan, rows, known, out_dir)
+                written, rows = _finish(plan, done, out_dir)
     else:
         bar.start(pending.reused)
         bar.close()
-        written = _finish(plan, rows, known, out_dir)
+        written, rows = _finish(plan, done, out_dir)
     files = {"csv": out_dir / CSV_FILE, "parquet": out_dir / PARQUET_FILE, "journal": out_dir / JOURNAL}
     heatmap = write_heatmap(plan, rows, metric, out_dir / f"heatmap_{metric}.png")
     if heatmap is not None:
@@ -155,12 +157,13 @@ def _locked_sweep(path, plan, out_dir, metric, client, scheduler, workers, progr
 
 
 class _Pending:
-    """The runs still to do, in plan order, made one at a time; a run the journal
-    holds as ``ok`` is taken into ``rows`` on the way (resume) and counted."""
+    """The runs still to do, in plan order, made one at a time; a run whose key the
+    journal holds as ``ok`` (``finished``) is entered in ``done`` on the way (resume)
+    and counted."""
 
-    def __init__(self, plan: Plan, known: Mapping[str, dict], rows: dict[int, dict]) -> None:
+    def __init__(self, plan: Plan, finished: Collection[str], done: dict[int, str]) -> None:
         self._runs = iter(plan.runs)
-        self._known, self._rows = known, rows
+        self._finished, self._done = finished, done
         self._held: Run | None = None
         self.reused = 0
 
@@ -174,10 +177,9 @@ class _Pending:
             run, self._held = self._held, None
             return run
         for run in self._runs:
-            earlier = self._known.get(run.key)
-            if earlier is None or earlier.get("status") != "ok":
+            if run.key not in self._finished:
                 return run
-            self._rows[run.index] = {**run.head, **{k: v for k, v in earlier.items() if k not in run.head}}
+            self._done[run.index] = run.key
             self.reused += 1
         return None
 
@@ -196,7 +198,7 @@ class _Pending:
 IN_FLIGHT_PER_WORKER = 4
 
 
-def _execute(cluster: Cluster, path: Path, plan: Plan, pending: _Pending, rows: dict, journal: Journal,
+def _execute(cluster: Cluster, path: Path, plan: Plan, pending: _Pending, done: dict[int, str], journal: Journal,
              bar: SweepProgress, connect_timeout: float, run_timeout: float) -> tuple[int, int]:
     """Submit the pending runs a window at a time, journal each row as it arrives;
     (runs done, workers)."""
@@ -215,16 +217,16 @@ def _execute(cluster: Cluster, path: Path, plan: Plan, pending: _Pending, rows: 
         return client.submit(run_point, task, key=f"tora-sweep-{tag}-{run.index}-{run.key}", pure=False, retries=0)
 
     executed = failed = 0
-    bar.start(len(rows))
+    bar.start(len(done))
     flight = _Flight(client, submit, pending, run_timeout, connect_timeout)
     try:
         for run, result in flight.results():
             row = {**run.head, **result}
-            rows[run.index] = row
+            done[run.index] = run.key
             journal.append(row)
             executed += 1
             failed += row["status"] != "ok"
-            bar.update(len(rows), failed, pending.reused)
+            bar.update(len(done), failed, pending.reused)
     finally:
         flight.cancel()
         if plugin_name is not None:
@@ -375,12 +377,17 @@ def _drop_tables(out_dir: Path) -> None:
         path.unlink(missing_ok=True)
 
 
-def _finish(plan: Plan, rows: Mapping[int, dict], known: Mapping[str, dict], out_dir: Path) -> Table:
-    """Tables of this sweep (plan order) and the journal compacted to one row per key;
-    returns the table."""
-    written = Table([rows[index] for index in sorted(rows)], plan.columns)
+def _finish(plan: Plan, done: Mapping[int, str], out_dir: Path) -> tuple[Table, dict[int, dict]]:
+    """Tables of this sweep (plan order), its rows read back from the journal, and the
+    journal compacted to one row per key; returns the table and the rows by plan index."""
+    journal = read_journal(out_dir, quiet=True)  # every row finished here, the last one per key
+    rows: dict[int, dict] = {}
+    for index in sorted(done):
+        earlier = journal.get(done[index])
+        if earlier is not None:
+            head = plan.run(index).head
+            rows[index] = {**head, **{k: v for k, v in earlier.items() if k not in head}}
+    written = Table(list(rows.values()), plan.columns)
     write_tables(written, out_dir)
-    merged = dict(known)
-    merged.update((row["key"], row) for row in rows.values())
-    compact_journal(out_dir, merged)
-    return written
+    compact_journal(out_dir, journal)
+    return written, rows
