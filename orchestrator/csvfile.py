@@ -231,12 +231,11 @@ class CsvWriter:
                 self._file = None
 
 
-def read_complete_lines(path: Path) -> bytes:
-    """The bytes of a result file, refused (one line) if it is not a regular file or its
-    last line is incomplete (a run killed inside a line longer than a page)."""
+def open_result_file(path: Path):
+    """A result file opened for binary reading, or a one-line MasterError: missing, not
+    a regular file (a folder, a FIFO that would block), or unreadable."""
     import stat
 
-    path = Path(path)
     try:
         info = os.stat(path)
     except FileNotFoundError:
@@ -246,9 +245,20 @@ def read_complete_lines(path: Path) -> bytes:
     if not stat.S_ISREG(info.st_mode):
         raise MasterError(f"{path}: not a regular file")
     try:
-        data = path.read_bytes()
+        return open(path, "rb")
     except OSError as error:
         raise MasterError(f"{path}: cannot read it ({error.strerror or error})") from None
+
+
+def read_complete_lines(path: Path) -> bytes:
+    """The bytes of a result file, refused (one line) if it is not a regular file or its
+    last line is incomplete (a run killed inside a line longer than a page)."""
+    path = Path(path)
+    with open_result_file(path) as handle:
+        try:
+            data = handle.read()
+        except OSError as error:
+            raise MasterError(f"{path}: cannot read it ({error.strerror or error})") from None
     if data and not data.endswith(b"\n"):
         line = data.count(b"\n") + 1
         raise MasterError(f"{path}: line {line} is incomplete (the file ends inside a row: a run killed while writing?)")

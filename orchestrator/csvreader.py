@@ -22,15 +22,14 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 import re
-import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator, Sequence
 
 import numpy as np
 
+from .csvfile import open_result_file
 from .protocol import MasterError
 
 __all__ = ["BLOCK_BYTES", "MAX_LINE_BYTES", "MAX_WHOLE_BYTES", "ResultInfo", "columns_of", "read_result",
@@ -65,18 +64,7 @@ def _what_compressed(start: bytes) -> str | None:
 
 def _complete_lines(path: Path) -> Iterator[tuple[int, bytes]]:
     """(number of its first line, bytes of complete lines), about BLOCK_BYTES at a time."""
-    try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        raise MasterError(f"{path}: no such file") from None
-    except OSError as error:
-        raise MasterError(f"{path}: cannot read it ({error.strerror or error})") from None
-    if not stat.S_ISREG(info.st_mode):
-        raise MasterError(f"{path}: not a regular file")
-    try:
-        handle = open(path, "rb")
-    except OSError as error:
-        raise MasterError(f"{path}: cannot read it ({error.strerror or error})") from None
+    handle = open_result_file(path)
     with handle:
         line, partial, first = 1, b"", True
         while True:

@@ -171,10 +171,7 @@ class Fmu3Slave(FmuSlave):
         outputs = [v for v in self.description.modelVariables
                    if v.causality == "output" and v.type in order and not v.dimensions]
         self.output_names = [v.name for v in sorted(outputs, key=lambda v: order[v.type])]
-        from collections import deque
-
-        self.messages: deque[tuple[int, str]] = deque(maxlen=50)
-        self._logging_on = logging_on
+        self._start_log(logging_on)
         self._unzip_dir = extracted(self.path)
         self._check_binary()
         self._instantiated = False

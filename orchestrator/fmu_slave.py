@@ -202,9 +202,7 @@ class FmuSlave:
         order = {"Real": 0, "Integer": 1, "Enumeration": 1, "Boolean": 2}
         outputs = [v for v in self.description.modelVariables if v.causality == "output" and v.type in order]
         self.output_names = [v.name for v in sorted(outputs, key=lambda v: order[v.type])]
-        self.messages: deque[tuple[int, str]] = deque(maxlen=50)
-        self._message_count = 0  # messages kept so far: those of one call are the last few
-        self._logging_on = logging_on
+        self._start_log(logging_on)
         self._unzip_dir = extracted(self.path)
         self._check_binary()
         self._instantiated = False
@@ -223,6 +221,12 @@ class FmuSlave:
         # per name): those raw calls, without fmpy's checking wrapper, step the FMU.
         self._functions = {name: getattr(self.fmu.dll, name) for name in _RAW_CALLS}
         self._component = None
+
+    def _start_log(self, logging_on: bool) -> None:
+        """The FMU's messages: the last 50 kept for error reports (either FMI version)."""
+        self.messages: deque[tuple[int, str]] = deque(maxlen=50)
+        self._message_count = 0  # messages kept so far: those of one call are the last few
+        self._logging_on = logging_on
 
     def _check_binary(self) -> None:
         """A damaged or foreign binary is refused before fmpy loads it (see orchestrator.binaries)."""

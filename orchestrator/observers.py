@@ -16,7 +16,7 @@ from typing import IO, Sequence
 import numpy as np
 
 from .csvfile import CsvWriter
-from .stopping import STOP_SIGNALS, STOP_SIGNALS_RECEIVED, StopAtOnce, in_main_thread
+from .stopping import STOP_SIGNALS, STOP_SIGNALS_RECEIVED, SignalScope, StopAtOnce
 
 __all__ = ["CsvWriter", "MultiProgress", "ProgressBar", "Recorder", "StepCounter", "StopAtOnce", "StopOnSignal"]
 
@@ -187,7 +187,7 @@ class MultiProgress:
             self.stream.flush()
 
 
-class StopOnSignal:
+class StopOnSignal(SignalScope):
     """Turns Ctrl-C (SIGINT), SIGTERM and SIGHUP into a clean stop between two steps.
 
     The default KeyboardInterrupt would mostly land inside an FMU's own Python code,
@@ -202,20 +202,8 @@ class StopOnSignal:
     SIGNALS = STOP_SIGNALS
 
     def __init__(self) -> None:
+        super().__init__()
         self.received: int | None = None
-        self._previous: dict = {}
-
-    def __enter__(self) -> "StopOnSignal":
-        if not in_main_thread():  # only the main thread may handle signals: a guard that sees none
-            return self
-        for number in self.SIGNALS:
-            self._previous[number] = signal.signal(number, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for number, handler in self._previous.items():
-            signal.signal(number, handler)
-        self._previous.clear()
 
     def _handle(self, number, frame) -> None:
         STOP_SIGNALS_RECEIVED.append(number)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import signal
 import threading
 
-__all__ = ["STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "StopAtOnce", "in_main_thread"]
+__all__ = ["STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "SignalScope", "StopAtOnce", "in_main_thread"]
 
 #: Ctrl-C, SIGTERM and SIGHUP: each stops a command cleanly (exit 130 on the command line).
 STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()))
@@ -27,19 +27,20 @@ def in_main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-class StopAtOnce:
-    """Between runs (reading results, computing metrics, drawing figures) a stop signal
-    raises KeyboardInterrupt at once (``with``), whoever handled it before: no FMU code
-    runs there that could take the exception for fmi2Fatal, and a flag would only be
-    looked at when a next run steps.  The handlers before are restored after."""
+class SignalScope:
+    """While active (``with``), ``_handle`` handles the stop signals; the handlers before
+    are restored after.  Outside the main thread it does nothing (Python allows signal
+    handlers there only), so the guarded code simply runs unguarded."""
+
+    SIGNALS: tuple[int, ...] = STOP_SIGNALS
 
     def __init__(self) -> None:
         self._previous: dict = {}
 
-    def __enter__(self) -> "StopAtOnce":
-        if not in_main_thread():  # only the main thread may handle signals
+    def __enter__(self):
+        if not in_main_thread():
             return self
-        for number in STOP_SIGNALS:
+        for number in self.SIGNALS:
             self._previous[number] = signal.signal(number, self._handle)
         return self
 
@@ -47,6 +48,16 @@ class StopAtOnce:
         for number, handler in self._previous.items():
             signal.signal(number, handler)
         self._previous.clear()
+
+    def _handle(self, number, frame) -> None:
+        raise NotImplementedError
+
+
+class StopAtOnce(SignalScope):
+    """Between runs (reading results, computing metrics, drawing figures) a stop signal
+    raises KeyboardInterrupt at once (``with``), whoever handled it before: no FMU code
+    runs there that could take the exception for fmi2Fatal, and a flag would only be
+    looked at when a next run steps.  The handlers before are restored after."""
 
     @staticmethod
     def _handle(number, frame) -> None:

@@ -82,3 +82,23 @@ def test_check_accepts_the_fmi3_loop_and_a_sweep_runs_it(built, tmp_path):
     assert sweep.returncode == 0, sweep.stderr[-2000:]
     rows = (tmp_path / "sw" / "sweep.csv").read_text().splitlines()
     assert len(rows) == 3 and all(",ok," in row or row.endswith(",ok") or "ok" in row.split(",") for row in rows[1:])
+
+
+def test_a_wrong_instantiation_token_is_one_line_with_the_fmus_own_reason(built, tmp_path):
+    """The FMI 3.0 slave keeps the FMU's messages of a refused call as the FMI 2.0 one does."""
+    import re
+    import zipfile
+
+    bad = tmp_path / "badtoken.fmu"
+    with zipfile.ZipFile(built / "fmi3" / "ToraPlantNative.fmu") as source, zipfile.ZipFile(bad, "w") as copy:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "modelDescription.xml":
+                data = re.sub(rb'instantiationToken="[^"]*"', b'instantiationToken="{00000000-bad}"', data)
+            copy.writestr(item, data)
+    run = subprocess.run([sys.executable, "-m", "orchestrator.tora.cli", "run", "--system",
+                          str(built / "ToraClosedLoopNative.ssp"), "--plant", str(bad), "--stop-time", "0.01",
+                          "--output", str(tmp_path / "r.csv")], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 2, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "wrong instantiation token" in lines[0] and "ToraPlantNative" in lines[0], lines

@@ -23,7 +23,11 @@ CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
 
 
 def _cli(arguments, capsys) -> tuple[int, str]:
-    code = main(arguments)
+    """(exit code, stderr) of the command line run in this process."""
+    try:
+        code = main(arguments)
+    except SystemExit as exit_:  # argparse's own errors
+        code = exit_.code
     return code, capsys.readouterr().err.strip()
 
 

@@ -18,26 +18,10 @@ from orchestrator.literals import parse_integer, parse_real
 from orchestrator.protocol import MasterError
 from orchestrator.session import simulate
 from orchestrator.ssp import BoundValue, ComponentSpec, SystemSpec, write_ssp
-from orchestrator.tora.cli import main
 from orchestrator.tora.sweep import parse_values
+from tests.test_reliability_inputs import _cli, _one_line_exit_2
 
 NOT_ASCII_NUMBERS = ["1_0", "\u0663", "\uff11.\uff15", "\u0663.5", "1\u00a0", "0x10", "e5", "1e", "", "--1"]
-
-
-def _cli(arguments, capsys) -> tuple[int, str]:
-    try:
-        code = main(arguments)
-    except SystemExit as exit_:  # argparse's own errors
-        code = exit_.code
-    return code, capsys.readouterr().err.strip()
-
-
-def _one_line_exit_2(code: int, err: str, *expected: str) -> None:
-    assert code == 2, err
-    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
-    for text in expected:
-        assert text in err, err
-
 
 # -- the parser ------------------------------------------------------------------------------------
 
