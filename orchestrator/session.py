@@ -211,8 +211,9 @@ def refuse_bad_unconnected(
     system: str,
 ) -> None:
     """``--unconnected`` names an input that a connection feeds (of the system or a
-    ``--connect``); anything else (an output, a parameter, an input without a
-    connection, a name that does not exist) would be dropped silently: refused."""
+    ``--connect``), or a connection's target that a swapped-in FMU does not have; anything
+    else (an output, a parameter, an input without a connection, a name that does not
+    exist) would be dropped silently: refused."""
     fmus = dict(components)
     fed = {(c.target_instance, c.target_variable) for c in connections}
     for text in connect:
@@ -227,6 +228,8 @@ def refuse_bad_unconnected(
             raise MasterError(f"--unconnected {text}: there is no instance {instance!r} in {system}{hint}")
         declared = {v.name: v for v in read_fmu_description(fmus[instance]).modelVariables}
         found = declared.get(variable)
+        if found is None and (instance, variable) in fed:
+            continue  # a connection of the system to a swapped-in FMU that lacks the input: dropped
         if found is None:
             hint = did_you_mean(variable, list(declared))
             raise MasterError(f"--unconnected {text}: {Path(fmus[instance]).name} has no variable {variable!r}{hint}")

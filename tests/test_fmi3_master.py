@@ -158,7 +158,7 @@ def test_a_type_mismatch_across_versions_names_both_types(probes):
 
 def test_start_values_are_checked_against_the_fmi3_types(probes):
     for values, words in (({"n": 2**31}, "outside the Int32 range"), ({"flag": "maybe"}, "is not a Boolean"),
-                          ({"k": "abc"}, "is not a Real"), ({"y": 1.0}, "causality output cannot be set")):
+                          ({"k": "abc"}, "is not a number"), ({"y": 1.0}, "causality output cannot be set")):
         with pytest.raises(MasterError, match=words):
             run_components([("b", probes["Probe3"])], [], {"b": values}, start_time=0.0, stop_time=0.1,
                            step_size=0.01)

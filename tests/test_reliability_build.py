@@ -51,7 +51,7 @@ def test_two_builds_into_one_folder_at_once_both_succeed_with_complete_fmus(tmp_
     assert len(fmus) >= 4  # ToraPlant, the two controllers, ToraClosedLoop (+ the native ones)
     for fmu in fmus:
         _assert_complete(fmu)
-    assert sorted(p.name for p in out.iterdir() if not p.name.endswith((".fmu", ".ssp"))) == [".build.lock"]
+    assert sorted(p.name for p in out.iterdir() if not p.name.endswith((".fmu", ".ssp"))) == [".build.lock", "fmi3"]
     for i in (1, 2):
         assert list((tmp_path / f"scratch{i}").iterdir()) == []
 
@@ -139,6 +139,6 @@ def test_what_a_sigkilled_build_left_is_removed_by_the_next_build(tmp_path):
     _, stderr = build.communicate(timeout=600)
     assert build.returncode == 0, stderr
     assert list(scratch.iterdir()) == []
-    assert sorted(p.name for p in out.iterdir() if not p.name.endswith((".fmu", ".ssp"))) == [".build.lock"]
+    assert sorted(p.name for p in out.iterdir() if not p.name.endswith((".fmu", ".ssp"))) == [".build.lock", "fmi3"]
     for fmu in out.glob("*.fmu"):
         _assert_complete(fmu)
