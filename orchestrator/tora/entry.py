@@ -12,10 +12,9 @@ turns the signals into KeyboardInterrupt for the work (:func:`orchestrator.tora.
 and when it returns they stop at once again, so a signal during the interpreter's
 shutdown is answered the same way.  Only what runs before the console script imports
 this module is out of reach: the interpreter's start and the ``import re`` of pip's
-script template (see docs/errors.md).
+script template (see docs/errors.md).  (No ``from __future__`` import either: that is one
+module more to load before the handlers.)
 """
-
-from __future__ import annotations
 
 import _signal
 import os
