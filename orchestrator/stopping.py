@@ -8,9 +8,10 @@ while it starts.
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 
-__all__ = ["STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "SignalScope", "StopAtOnce", "in_main_thread"]
+__all__ = ["STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "SignalScope", "StopAtOnce", "in_main_thread", "quiet_finalizers"]
 
 #: Ctrl-C, SIGTERM and SIGHUP: each stops a command cleanly (exit 130 on the command line).
 STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()))
@@ -20,6 +21,19 @@ STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP
 #: extension's import (numpy's) or an FMU can surface as another error; a command that
 #: finds a signal here reports an interruption instead.
 STOP_SIGNALS_RECEIVED: list[int] = []
+
+
+def quiet_finalizers() -> None:
+    """After a stop signal: errors of objects being finalized are not reported.  A signal
+    can land inside a library's half-done write (zipfile's entry being closed); the objects
+    it leaves complain when they are freed, with the interrupted work's frames or at
+    shutdown ("Exception ignored in ZipFile.__del__"), after the command's one line that
+    says what it left."""
+    sys.unraisablehook = _ignore_unraisable
+
+
+def _ignore_unraisable(unraisable: object) -> None:
+    """sys.unraisablehook of a stopped process: finalizer errors stay quiet."""
 
 
 def in_main_thread() -> bool:

@@ -474,3 +474,26 @@ def test_a_quote_in_an_instance_name_keeps_the_header_readable(built, tmp_path):
     frame = pd.read_csv(out)
     assert f"{name}.q1" in frame.columns and len(frame) == 11
     assert np.isfinite(frame[f"{name}.q1"]).all()
+
+
+def test_after_an_interruption_finalizer_noise_stays_quiet(tmp_path):
+    """A stop signal inside zipfile's write of an entry leaves a ZipFile that complains when
+    it is freed ("Can't close the ZIP file while there is an open writing handle", seen in
+    an interrupted build); after the command's interruption line nothing more is printed.
+    The control: the same object freed without an interruption is reported."""
+    script = (
+        "import sys, zipfile\n"
+        "import orchestrator.tora.cli as cli\n"
+        "from orchestrator.stopping import quiet_finalizers\n"
+        "def half_written():\n"
+        "    archive = zipfile.ZipFile(sys.argv[1], 'w')\n"
+        "    archive._writing = True  # what a signal inside an entry's close leaves\n"
+        "if sys.argv[2] == 'interrupted':\n"
+        "    quiet_finalizers()\n"
+        "half_written()\n"
+        "import gc; gc.collect()\n"
+    )
+    for state, quiet in (("interrupted", True), ("normal", False)):
+        completed = subprocess.run([sys.executable, "-c", script, str(tmp_path / f"{state}.zip"), state],
+                                   capture_output=True, text=True, timeout=60, env=os.environ | {"PYTHONPATH": str(ROOT)})
+        assert ("Exception ignored" in completed.stderr) is not quiet, (state, completed.stderr)

@@ -18,7 +18,7 @@ from typing import Callable, Sequence
 from .. import __version__, collection
 from ..literals import integer_option, real_option
 from ..protocol import ALGORITHMS, MasterError, OutputFailed, StepFailed
-from ..stopping import STOP_SIGNALS_RECEIVED
+from ..stopping import STOP_SIGNALS_RECEIVED, quiet_finalizers
 from .constants import DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME
 
 __all__ = ["main"]
@@ -314,11 +314,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _main(argv)
     except KeyboardInterrupt as interruption:  # before the arguments were understood
         reason = f" ({interruption})" if str(interruption) else ""
+        quiet_finalizers()
         print(f"tora-cosim: interrupted{reason}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Exception:  # e.g. numpy's import, which turns a KeyboardInterrupt into an ImportError
         if not STOP_SIGNALS_RECEIVED:
             raise
+        quiet_finalizers()
         print(f"tora-cosim: interrupted ({_stopped_by()})", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
@@ -387,6 +389,8 @@ def _build_error() -> type[Exception]:
 
 def _report(args, code: int, message: str) -> int:
     """One line on stderr (with ``--debug`` the traceback first); the exit code."""
+    if code == EXIT_INTERRUPTED and not args.debug:
+        quiet_finalizers()  # before the interrupted work's frames (and what they held) are freed
     if args.debug:
         import traceback
 

@@ -55,3 +55,4 @@ def main(argv: list[str] | None = None) -> int:
 
     gc.freeze()
     return code
+
