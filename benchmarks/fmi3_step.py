@@ -1,7 +1,7 @@
 """Per-step cost of FMI 3.0 against FMI 2.0 slaves in our master: the same trivial
 test FMU (tests/data/fmi3_probe.c, built as FMI 2.0 and as FMI 3.0), two instances in
 a closed loop with Float64, Int32 and Boolean connections, with the C kernel and with
-the Python loop (TORA_COSIM_PURE_PYTHON=1), Gauss-Seidel, no observers.
+the Python loop (ORCHESTRATOR_PURE_PYTHON=1), Gauss-Seidel, no observers.
 
 Each configuration runs in a fresh interpreter, the rounds interleaved; the report gives
 medians and the FMI 3.0 / FMI 2.0 ratio measured in this one invocation (the machine is
@@ -63,7 +63,7 @@ print(json.dumps({"per_step_us": elapsed / (steps - 1000) * 1e6}))
 
 
 def _per_step(worker: str, arguments: list[str], pure_python: bool) -> float:
-    env = dict(os.environ, TORA_COSIM_PURE_PYTHON="1" if pure_python else "0")
+    env = dict(os.environ, ORCHESTRATOR_PURE_PYTHON="1" if pure_python else "0")
     done = subprocess.run([sys.executable, "-c", worker, *arguments], capture_output=True, text=True, env=env,
                           cwd=ROOT, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])["per_step_us"]

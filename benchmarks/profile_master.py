@@ -4,7 +4,7 @@
 
 Profiles ``orchestrator.api.simulate`` (Gauss-Seidel, record=False) on the Null system
 (or the real FMUs), each profiler in a fresh interpreter.  Set
-``TORA_COSIM_PURE_PYTHON=1`` to profile the Python loop rather than the C kernel.
+``ORCHESTRATOR_PURE_PYTHON=1`` to profile the Python loop rather than the C kernel.
 Writes benchmarks/profile.md (overwritten).  Not part of the test suite; the speed
 comparison itself is benchmarks/run.py.
 """
@@ -121,7 +121,7 @@ def main(argv=None) -> int:
             outcome = call(dict(kind=kind, stop_time=args.stop_time, ssp=str(system["ssp"])), env)
             profiles[kind] = outcome.get("text") if outcome["ok"] else f"failed: {outcome['error']}"
             print(f"{kind}: {'done' if outcome['ok'] else outcome['error']}", flush=True)
-    loop = "the Python loop" if os.environ.get("TORA_COSIM_PURE_PYTHON", "") not in ("", "0") else "the C kernel"
+    loop = "the Python loop" if os.environ.get("ORCHESTRATOR_PURE_PYTHON", "") not in ("", "0") else "the C kernel"
     lines = [
         f"# Our master's hot path ({'Null FMUs' if args.system == 'null' else 'real FMUs'}, {loop})",
         "",

@@ -72,7 +72,7 @@ NATIVE_SYSTEMS = ("native", "pythonfmu")
 CONFIGS = [
     Config("hand loop, Gauss-Seidel", "hand", "gauss-seidel", "6 raw FMI calls a step: set 9/do/get Q1, set Q1/do/get 9"),
     Config("hand loop, Jacobi", "hand", "jacobi", "the same 6 calls, Jacobi order; response_delay=1 (real FMUs)"),
-    Config("ours, Gauss-Seidel", "ours", "gauss-seidel", "simulate(record=False); Python loop (TORA_COSIM_PURE_PYTHON=1, "
+    Config("ours, Gauss-Seidel", "ours", "gauss-seidel", "simulate(record=False); Python loop (ORCHESTRATOR_PURE_PYTHON=1, "
            "as all rows without \"C kernel\")", observer="none"),
     Config("ours, Jacobi", "ours", "jacobi", 'simulate(record=False, parameter_set="jacobi")', observer="none"),
     Config("ours, Gauss-Seidel, record=True", "ours", "gauss-seidel", "Recorder observer (DataFrame built after the loop)",
@@ -113,9 +113,9 @@ CONFIGS = [
     _native("ours, Gauss-Seidel (C kernel, record=True)", "ours", "gauss-seidel", "Recorder observer; C kernel",
             systems=NATIVE_SYSTEMS, observer="record", kernel=True),
     _native("ours, Gauss-Seidel (Python loop)", "ours", "gauss-seidel", "simulate(record=False); "
-            "TORA_COSIM_PURE_PYTHON=1", systems=NATIVE_SYSTEMS, observer="none"),
+            "ORCHESTRATOR_PURE_PYTHON=1", systems=NATIVE_SYSTEMS, observer="none"),
     _native("ours, Jacobi (Python loop)", "ours", "jacobi", 'simulate(record=False, parameter_set="jacobi"); '
-            "TORA_COSIM_PURE_PYTHON=1", systems=NATIVE_SYSTEMS, observer="none"),
+            "ORCHESTRATOR_PURE_PYTHON=1", systems=NATIVE_SYSTEMS, observer="none"),
     _native("libcosimpy, 0 worker threads", "libcosim", "jacobi", "as above, on the native SSP", threads="0"),
     _native("ecospy, 1 core", "ecos", "jacobi", "as above, on the native SSP (in-process, its loop timed)"),
     _native("ecos program", "ecos_program", "jacobi", "the ecos executable of the ecospy wheel: `ecos simulate "

@@ -27,8 +27,8 @@ def _threads() -> int:
 
 def worker_ours(spec: dict) -> dict:
     """orchestrator.api.simulate; the loop is Execution.run (all steps and observers).
-    ``kernel``: the C stepping kernel (else TORA_COSIM_PURE_PYTHON=1, the Python loop)."""
-    os.environ["TORA_COSIM_PURE_PYTHON"] = "0" if spec.get("kernel") else "1"
+    ``kernel``: the C stepping kernel (else ORCHESTRATOR_PURE_PYTHON=1, the Python loop)."""
+    os.environ["ORCHESTRATOR_PURE_PYTHON"] = "0" if spec.get("kernel") else "1"
     from orchestrator import api
     from orchestrator.master import Execution
 

@@ -192,7 +192,7 @@ static int step(const System *sys, double t, Failure *failure)
  * number of steps finished; fewer than count after a failure, described in *failure
  * (failure->slave is -1 when there is none); a terminateSimulation ends the run after
  * its step, which counts as finished. */
-long long tora_cosim_run(const System *sys, long long first, long long count, double *rows, Failure *failure)
+long long cosim_run_steps(const System *sys, long long first, long long count, double *rows, Failure *failure)
 {
     failure->slave = -1;
     for (long long n = 0; n < count; n++) {

@@ -6,9 +6,9 @@
 * Sizes are checked before anything is read into memory or unpacked: the declared
   (uncompressed) size of every entry, and while inflating, the actual size, which a
   forged header may understate.  Limits: :data:`MAX_FMU_BYTES` (2 GiB unpacked per
-  FMU, ``TORA_COSIM_MAX_FMU_BYTES``) and :data:`MAX_XML_BYTES` (64 MiB for a
+  FMU, ``ORCHESTRATOR_MAX_FMU_BYTES``) and :data:`MAX_XML_BYTES` (64 MiB for a
   ``SystemStructure.ssd``, a parameter values file or a ``modelDescription.xml``,
-  ``TORA_COSIM_MAX_XML_BYTES``); the environment variables take a number of bytes.
+  ``ORCHESTRATOR_MAX_XML_BYTES``); the environment variables take a number of bytes.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import shutil
 import zipfile
 from pathlib import Path, PurePosixPath
 
+from .environment import MAX_FMU_BYTES_VARIABLE, MAX_XML_BYTES_VARIABLE
 from .literals import parse_real
 from .protocol import MasterError
 
@@ -31,7 +32,7 @@ __all__ = [
 #: Default limits (bytes), each overridable by its environment variable.
 MAX_FMU_BYTES = 2 * 1024**3
 MAX_XML_BYTES = 64 * 1024**2
-_LIMIT_VARIABLES = {MAX_FMU_BYTES: "TORA_COSIM_MAX_FMU_BYTES", MAX_XML_BYTES: "TORA_COSIM_MAX_XML_BYTES"}
+_LIMIT_VARIABLES = {MAX_FMU_BYTES: MAX_FMU_BYTES_VARIABLE, MAX_XML_BYTES: MAX_XML_BYTES_VARIABLE}
 _CHUNK = 1 << 20
 _DRIVE_OR_SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]*:")
 
@@ -169,7 +170,7 @@ def extracted(path: Path) -> Path:
 
             util.Finalize(None, remove_extracted, exitpriority=0)
             _CLEANUP_REGISTERED[os.getpid()] = True
-        folder = make_temp_folder("tora-fmu-")
+        folder = make_temp_folder("orchestrator-fmu-")
         _EXTRACTED[digest] = (folder, os.getpid())  # registered first: removed at exit whatever happens next
         try:
             extract_checked(Path(path), folder, _simulation_members(Path(path)))

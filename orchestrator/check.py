@@ -12,7 +12,7 @@
 References are CSV files in the FMI cross-check layout.  Their columns are either
 full result names (``plant.q1``) or an FMU's own variable names (``q1``), which are
 looked up under ``instance`` (which reference belongs to which instance is the
-caller's knowledge; see :mod:`orchestrator.tora.references`).
+caller's knowledge).
 
 A result is never held whole: it is streamed (:mod:`orchestrator.csvreader`) once to
 validate it and learn its time span, then once more for all references together, each

@@ -4,7 +4,7 @@ work begins.
 Starting a command imports numpy, fmpy and, for a sweep, Dask: a few hundred thousand
 objects that live as long as the process.  CPython's cyclic collector runs after every
 700 new container objects, and its older-generation passes walk all of them again and
-again; on a short ``tora-cosim sweep`` that was 0.11 s of its 0.88 s.  So the command
+again; on a short parameter sweep that was 0.11 s of its 0.88 s.  So the command
 line switches
 collection off at its start (:func:`defer`) and on again when the work begins
 (:func:`resume`), first moving everything made so far into the permanent generation

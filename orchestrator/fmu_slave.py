@@ -23,7 +23,7 @@ from .protocol import MasterError, StepFailed, did_you_mean
 
 __all__ = ["FmuError", "FmuRefused", "FmuSlave", "extracted", "parse_value", "read_fmu_description", "remove_extracted"]
 
-LOG = logging.getLogger("tora_cosim.fmu")
+LOG = logging.getLogger(__name__)
 
 STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
 FMI2_TYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int, "Enumeration": ctypes.c_int}
@@ -189,6 +189,9 @@ _STEPPING_METHODS = ("write_inputs", "do_step", "read_outputs", "read_connected"
 
 class FmuSlave:
     """One instance of an FMI 2.0 co-simulation FMU, extracted to a temporary folder."""
+
+    #: How the master names the status of a slave that failed fatally (protocol.Slave).
+    fatal_status = STATUS_NAMES[4]
 
     def __init__(self, path: Path, name: str, logging_on: bool = True) -> None:
         from fmpy.fmi2 import FMU2Slave

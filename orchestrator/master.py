@@ -1,6 +1,6 @@
 """A fixed-step co-simulation master: setup, initialize, step.
 
-It knows nothing about files, FMI libraries or TORA.  Slaves are objects with the
+It knows nothing about files, FMI libraries or any application.  Slaves are objects with the
 small interface of :class:`Slave`; connections join an output of one slave to an
 input of another by name.  Every output of every slave has a place in one float64
 array, ``values``; a step moves values by one gather per slave (index arrays
@@ -15,7 +15,6 @@ the bit; observers then hear of a chunk's steps, in order, after the chunk.
 
 from __future__ import annotations
 
-import os
 import time as clock
 from dataclasses import dataclass
 from itertools import repeat
@@ -23,6 +22,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from .environment import pure_python_requested
 from .literals import parse_real
 from .protocol import (
     ALGORITHMS,
@@ -228,7 +228,7 @@ class Execution:
         loop ends.  When every slave is an FmuSlave (its stepping methods not
         overridden) and a C compiler is at hand, the C kernel of
         :mod:`orchestrator.stepper` makes the steps, a chunk at a time;
-        otherwise (or with ``TORA_COSIM_PURE_PYTHON=1``) the Python loop does, with
+        otherwise (or with ``ORCHESTRATOR_PURE_PYTHON=1``) the Python loop does, with
         the same results to the bit.
         """
         self._require_slaves_in_step()
@@ -253,7 +253,7 @@ class Execution:
         finally:
             if lean:
                 for slave in self.slaves:
-                    if not getattr(slave, "fatal", False):  # no call after fmi2Fatal
+                    if not getattr(slave, "fatal", False):  # no call after a fatal status
                         slave.read_outputs()
 
     def close(self) -> None:
@@ -279,8 +279,9 @@ class Execution:
         for slave in self.slaves:
             if getattr(slave, "fatal", False):
                 self._kernels.clear()
-                raise StepFailed(slave.name, self.time, "fmi2Fatal",
-                                 "the instance failed with fmi2Fatal earlier and may not be called again")
+                status = getattr(slave, "fatal_status", "fatal")
+                raise StepFailed(slave.name, self.time, status,
+                                 f"the instance failed with {status} earlier and may not be called again")
 
     def _require_slaves_in_step(self) -> None:
         self._require_open()
@@ -292,7 +293,7 @@ class Execution:
 
     def _kernel(self, lean: bool):
         """The C kernel for this system (built once per lean/full reading), or None."""
-        if os.environ.get("TORA_COSIM_PURE_PYTHON", "") not in ("", "0"):
+        if pure_python_requested():
             return None
         from . import stepper  # FMI-specific: imported only when a run starts
 

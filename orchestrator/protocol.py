@@ -1,7 +1,7 @@
 """What the master and its slaves and observers agree on: the protocols, the
 connection type, the errors and the step arithmetic.
 
-Nothing here knows FMI, files or TORA; :mod:`orchestrator.master` drives objects of
+Nothing here knows FMI, files or any application; :mod:`orchestrator.master` drives objects of
 these shapes and :mod:`orchestrator.fmu_slave` is one implementation of :class:`Slave`.
 """
 
@@ -90,7 +90,8 @@ class Slave(Protocol):
     def terminate(self) -> None: ...
 
     # Optional: fatal -> bool, True once the slave may not be called again (FMI's
-    # fmi2Fatal); the master then refuses to step instead of calling it.
+    # fmi2Fatal); the master then refuses to step instead of calling it, and names the
+    # status fatal_status (a str, default "fatal").
     #
     # Needed only for Execution.checkpoint/restore/release:
     #   get_state() -> handle, set_state(handle), free_state(handle)

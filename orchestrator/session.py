@@ -1,7 +1,7 @@
 """Run a system of FMI 2.0 and 3.0 co-simulation FMUs from an SSP file: read it, apply
 parameter sets, overrides and replacements, load the FMUs into an Execution, run it
-with observers.  Generic: the application's own defaults (its system file, its step
-and stop time) come in from :mod:`orchestrator.tora.api`."""
+with observers.  Generic: an application's own defaults (its system file, its step
+and stop time) come in as arguments."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from .observers import CsvWriter, ProgressBar, Recorder
 from .protocol import did_you_mean
 from .ssp import load_ssp
 
-LOG = logging.getLogger("tora_cosim.master")
+LOG = logging.getLogger(__name__)
 
 __all__ = [
     "Prepared",

@@ -9,7 +9,7 @@ schema) plus the few things it leaves out.
 Named parameter sets.  SSP 1.0 has no optional, named parameter set: a component's
 ssd:ParameterBindings all apply.  Masters differ (docs/other-tools.md):
 
-* ours applies the bindings marked ``org.tora-cosim.parameter-set`` only when asked
+* ours applies the bindings marked ``<domain>.parameter-set`` only when asked
   by name (``--parameter-set``), all others always;
 * Ecos applies exactly one set, the one named in ``init(parameter_set=...)``, and
   none without a name;
@@ -54,7 +54,11 @@ NS = {
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
-PARAMETER_SET_ANNOTATION = "org.tora-cosim.parameter-set"
+#: The annotation type written on a named parameter set (SystemSpec.parameter_set_annotation);
+#: a reader takes any annotation type that ends in PARAMETER_SET_SUFFIX as that mark, so
+#: that an application may write its own (reverse-domain) name.
+PARAMETER_SET_ANNOTATION = "org.orchestrator.parameter-set"
+PARAMETER_SET_SUFFIX = ".parameter-set"
 
 
 class SspError(MasterError):
@@ -102,6 +106,9 @@ class SystemSpec:
     #: set per component without being asked (libcosim) apply it; None: the plain start
     #: values come first.  Our own master ignores the order.
     default_parameter_set: str | None = None
+    #: Written as the SSD's generationTool, and as the annotation type on named sets.
+    generation_tool: str = "orchestrator"
+    parameter_set_annotation: str = PARAMETER_SET_ANNOTATION
 
     def component(self, name: str) -> ComponentSpec:
         for component in self.components:
@@ -142,7 +149,10 @@ def write_ssp(path: Path, system: SystemSpec) -> Path:
     for prefix, uri in NS.items():
         ET.register_namespace(prefix, uri)
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=system.name)
-    root.set("generationTool", "tora-cosim")
+    if not system.parameter_set_annotation.endswith(PARAMETER_SET_SUFFIX):
+        raise SspError(f"parameter set annotation {system.parameter_set_annotation!r} does not end in"
+                       f" {PARAMETER_SET_SUFFIX!r}: readers would apply its sets always")
+    root.set("generationTool", system.generation_tool)
     xml_system = ET.SubElement(root, _q("ssd", "System"), name=system.name)
     elements = ET.SubElement(xml_system, _q("ssd", "Elements"))
     sources = {}
@@ -165,7 +175,7 @@ def write_ssp(path: Path, system: SystemSpec) -> Path:
         if bindings:
             xml_bindings = ET.SubElement(xml_component, _q("ssd", "ParameterBindings"))
             for set_name, values in bindings:
-                _write_binding(xml_bindings, set_name, values)
+                _write_binding(xml_bindings, set_name, values, system.parameter_set_annotation)
     connections = ET.SubElement(xml_system, _q("ssd", "Connections")) if system.connections else None
     for c in system.connections:
         ET.SubElement(
@@ -216,7 +226,7 @@ def _component_bindings(
     return [(None, start)] + [(name, values) for name, values in named.items() if values]
 
 
-def _write_binding(parent: ET.Element, set_name: str | None, values: dict[str, object]) -> None:
+def _write_binding(parent: ET.Element, set_name: str | None, values: dict[str, object], annotation: str) -> None:
     binding = ET.SubElement(parent, _q("ssd", "ParameterBinding"))
     holder = ET.SubElement(binding, _q("ssd", "ParameterValues"))
     parameter_set = ET.SubElement(holder, _q("ssv", "ParameterSet"), version="1.0", name=set_name or "defaults")
@@ -226,7 +236,7 @@ def _write_binding(parent: ET.Element, set_name: str | None, values: dict[str, o
         _typed_value(parameter, "ssv", value)
     if set_name is not None:
         annotations = ET.SubElement(binding, _q("ssd", "Annotations"))
-        ET.SubElement(annotations, _q("ssc", "Annotation"), type=PARAMETER_SET_ANNOTATION)
+        ET.SubElement(annotations, _q("ssc", "Annotation"), type=annotation)
 
 
 @dataclass
@@ -264,7 +274,7 @@ def load_ssp(path: Path) -> LoadedSystem:
     _validate_ssd(path)
     root = ET.fromstring(ssd_text)
     xml_system = root.find("ssd:System", NS)
-    folder = make_temp_folder("tora-ssp-")
+    folder = make_temp_folder("orchestrator-ssp-")
     try:
         with zipfile.ZipFile(path) as archive:
             components, parameter_sets = [], {}
@@ -322,7 +332,7 @@ def _bindings(element: ET.Element, archive: zipfile.ZipFile, path: Path):
     for binding in element.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
         prefix = binding.get("prefix", "")
         on_request = any(
-            a.get("type") == PARAMETER_SET_ANNOTATION for a in binding.findall("ssd:Annotations/ssc:Annotation", NS)
+            a.get("type", "").endswith(PARAMETER_SET_SUFFIX) for a in binding.findall("ssd:Annotations/ssc:Annotation", NS)
         )
         sets = binding.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
         source = binding.get("source")

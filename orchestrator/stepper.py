@@ -5,7 +5,7 @@ them from C, a chunk of steps at a time, with exactly the Python loop's semantic
 (``Execution.run_until`` is the reference and the fallback).  Here:
 
 * :func:`library` compiles ``_stepper.c`` once per source and compiler into
-  ``$XDG_CACHE_HOME/tora-cosim/`` (default ``~/.cache/tora-cosim/``), atomically,
+  ``$XDG_CACHE_HOME/orchestrator/`` (default ``~/.cache/orchestrator/``), atomically,
   and loads it.  Without a C compiler it is None and one debug log line (the Python
   loop is the documented fallback); with a compiler, a failure to build or load it
   (a compile error, no writable cache) is None too, but one warning that names the
@@ -14,7 +14,7 @@ them from C, a chunk of steps at a time, with exactly the Python loop's semantic
 * :func:`kernel_for` gives a :class:`Kernel` for an Execution's slaves when every
   one offers its raw FMI calls through ``stepping_calls`` (the optional part of
   :class:`~orchestrator.protocol.Slave`; a slave that answers None keeps the Python
-  loop) and the library is there; ``TORA_COSIM_PURE_PYTHON=1`` forces the Python loop.
+  loop) and the library is there; ``ORCHESTRATOR_PURE_PYTHON=1`` forces the Python loop.
 """
 
 from __future__ import annotations
@@ -35,10 +35,11 @@ from typing import Sequence
 import numpy as np
 
 from .binaries import check_shared_library
+from .environment import pure_python_requested, user_cache_root
 
 __all__ = ["CHUNK", "Kernel", "cache_folder", "kernel_for", "kernel_problem", "library"]
 
-LOG = logging.getLogger("tora_cosim.stepper")
+LOG = logging.getLogger(__name__)
 SOURCE = Path(__file__).with_name("_stepper.c")
 CFLAGS = ["-O2", "-shared", "-fPIC", "-std=c99", "-Wall", "-Wextra", "-ffp-contract=off"]
 CHUNK = 1000  # the most steps per kernel call (rows buffer size)
@@ -77,8 +78,8 @@ _DO_STEP, _TERMINATE, _EVENT, _EARLY = -1, -2, -3, -4
 
 # -- building and loading ---------------------------------------------------------------------
 def cache_folder() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME")
-    return (Path(base) if base and os.path.isabs(base) else Path.home() / ".cache") / "tora-cosim"
+    """Where the compiled kernel is kept, per user."""
+    return user_cache_root() / "orchestrator"
 
 
 class CompilerMissing(FileNotFoundError):
@@ -102,7 +103,7 @@ def _load(compiler: str, folder: str):
         path = _build(shlex.split(compiler), Path(folder))
         check_shared_library(path, f"C stepping kernel {path}")
         lib = ctypes.CDLL(str(path))
-        run = lib.tora_cosim_run
+        run = lib.cosim_run_steps
     except CompilerMissing as error:
         LOG.debug("C stepping kernel unavailable, using the Python loop: %s", error)
         return None, str(error)
@@ -196,7 +197,7 @@ def kernel_for(slaves: Sequence, wiring: Sequence, values: np.ndarray, jacobi: b
                step_size: float, lean: bool) -> "Kernel | None":
     """A Kernel for these slaves, or None: then the Python loop runs.  ``wiring`` has
     per slave (offset of its outputs in ``values``, value index of each input)."""
-    if os.environ.get("TORA_COSIM_PURE_PYTHON", "") not in ("", "0"):
+    if pure_python_requested():
         return None
     calls = []
     for slave in slaves:
@@ -248,7 +249,7 @@ class Kernel:
                                values.ctypes.data, values.size)
         self._failure = _Failure()
         self._rows_pointer = None if self.rows is None else self.rows.ctypes.data
-        self._run = lib.tora_cosim_run
+        self._run = lib.cosim_run_steps
 
     def _call(self, call, where: np.ndarray, kinds: dict[str, int]) -> _Call:
         """One set/get call; Reals that are one run of ``values`` go to/from there directly."""

@@ -7,7 +7,7 @@ time from ``/proc/<pid>/stat`` guards against a reused PID, the PID namespace
 against a TMPDIR shared with another container), and the first such folder a
 process makes in a temporary folder is preceded by a sweep-up of it: every stamped
 folder of this user whose owner is gone is removed, with one log line
-(``tora_cosim.tempfolders``, a warning) when that frees at least
+(``orchestrator.tempfolders``, a warning) when that frees at least
 :data:`REPORT_BYTES`.  A folder of a live process, of another user or of another
 PID namespace is never touched.
 
@@ -40,11 +40,12 @@ __all__ = [
     "sweep_up",
 ]
 
-LOG = logging.getLogger("tora_cosim.tempfolders")
+LOG = logging.getLogger(__name__)
 #: A sweep-up that frees at least this much says so (docs/errors.md).
 REPORT_BYTES = 10 * 1024 * 1024
-#: <prefix>p<pid>s<start>n<pid namespace>-<random>; the prefix starts with "tora-" (or ".tora-").
-STAMPED = re.compile(r"^\.?tora-(?:[a-z0-9_]+-)*p(\d+)s(\d+)n(\d+)-[A-Za-z0-9_]+$")
+#: <prefix>p<pid>s<start>n<pid namespace>-<random>; the prefix is lower-case words, each ending
+#: in "-" (e.g. "orchestrator-fmu-"), with an optional leading "." for hidden folders.
+STAMPED = re.compile(r"^\.?(?:[a-z0-9_]+-)+p(\d+)s(\d+)n(\d+)-[A-Za-z0-9_]+$")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: (pid, temporary folder) swept so far: once per process and folder (a forked child, or a
 #: build's private temporary folder, sweeps again).
@@ -87,7 +88,7 @@ def is_alive(pid: int, start: int, namespace: int) -> bool:
 
 
 def make_temp_folder(prefix: str, dir: str | Path | None = None) -> Path:
-    """``tempfile.mkdtemp`` with the owner stamp in the name (prefix e.g. ``tora-fmu-``);
+    """``tempfile.mkdtemp`` with the owner stamp in the name (prefix e.g. ``orchestrator-fmu-``);
     a process's first call per temporary folder sweeps that folder up first (a ``dir``
     of the caller's is the caller's to sweep: :func:`sweep_up`)."""
     where = (os.getpid(), tempfile.gettempdir())

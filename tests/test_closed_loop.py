@@ -18,13 +18,13 @@ STOP = 6.0  # one full rotation of the slots and the start of the next
 
 @pytest.fixture(params=["kernel", "python"])
 def loop(request, monkeypatch):
-    """Run under the C kernel or the Python loop (TORA_COSIM_PURE_PYTHON=1); gives
+    """Run under the C kernel or the Python loop (ORCHESTRATOR_PURE_PYTHON=1); gives
     (the loop asked for, the list of loops that actually ran)."""
     if request.param == "kernel":
         require_c_kernel()
-        monkeypatch.delenv("TORA_COSIM_PURE_PYTHON", raising=False)
+        monkeypatch.delenv("ORCHESTRATOR_PURE_PYTHON", raising=False)
     else:
-        monkeypatch.setenv("TORA_COSIM_PURE_PYTHON", "1")
+        monkeypatch.setenv("ORCHESTRATOR_PURE_PYTHON", "1")
     return request.param, spy_on_loops(monkeypatch)
 
 

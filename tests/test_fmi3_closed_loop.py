@@ -57,7 +57,7 @@ def test_fmi3_and_mixed_loops_are_the_fmi2_loop_bit_for_bit(built, monkeypatch, 
     system, replace = CASES[case]
     frames = []
     for label, flag in (("python", "1"), ("kernel", "0")):
-        monkeypatch.setenv("TORA_COSIM_PURE_PYTHON", flag)
+        monkeypatch.setenv("ORCHESTRATOR_PURE_PYTHON", flag)
         used.clear()
         reference = _frame(built, "ToraClosedLoopNative.ssp", {}, algorithm)
         frame = _frame(built, system, replace, algorithm)

@@ -37,7 +37,7 @@ def both(monkeypatch, used, run):
     """run() with the Python loop, then with the C kernel (checking which one ran)."""
     results = []
     for label, flag in (("python", "1"), ("kernel", "0")):
-        monkeypatch.setenv("TORA_COSIM_PURE_PYTHON", flag)
+        monkeypatch.setenv("ORCHESTRATOR_PURE_PYTHON", flag)
         used.clear()
         results.append(run())
         assert used and set(used) == {label}
@@ -184,7 +184,7 @@ def test_terminate_simulation_ends_the_run_cleanly_after_that_step(probes, monke
     def run():
         caplog.clear()
         frame = run_pair(probes, *pair, algorithm, start=start)
-        return frame, [r.getMessage() for r in caplog.records if r.name == "tora_cosim.master"]
+        return frame, [r.getMessage() for r in caplog.records if r.name == "orchestrator.session"]
 
     (python, said), (kernel, kernel_said) = both(monkeypatch, used, run)
     assert same_bits(python.to_numpy(), kernel.to_numpy())

@@ -30,7 +30,7 @@ def _child(script: str, *arguments: object, pure: str = "0") -> dict:
 
     completed = subprocess.run(
         [sys.executable, "-c", textwrap.dedent(script), *map(str, arguments)],
-        capture_output=True, text=True, timeout=120, env=os.environ | {"TORA_COSIM_PURE_PYTHON": pure},
+        capture_output=True, text=True, timeout=120, env=os.environ | {"ORCHESTRATOR_PURE_PYTHON": pure},
     )
     assert completed.returncode == 0, f"exit {completed.returncode}: {completed.stderr[-2000:]}"
     return json.loads(completed.stdout.strip().splitlines()[-1])

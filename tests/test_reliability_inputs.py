@@ -102,16 +102,16 @@ def test_an_fmu_entry_outside_the_archive_is_refused(built, tmp_path, capsys, sy
 
 
 def test_archive_size_limits_are_checked_before_reading(system_file, tmp_path, capsys, monkeypatch):
-    monkeypatch.setenv("TORA_COSIM_MAX_XML_BYTES", "1000")
+    monkeypatch.setenv("ORCHESTRATOR_MAX_XML_BYTES", "1000")
     code, err = _run(system_file, tmp_path, capsys)
-    _one_line_exit_2(code, err, "SystemStructure.ssd inflates to more than 1000 bytes", "TORA_COSIM_MAX_XML_BYTES")
-    monkeypatch.delenv("TORA_COSIM_MAX_XML_BYTES")
-    monkeypatch.setenv("TORA_COSIM_MAX_FMU_BYTES", "100000")
+    _one_line_exit_2(code, err, "SystemStructure.ssd inflates to more than 1000 bytes", "ORCHESTRATOR_MAX_XML_BYTES")
+    monkeypatch.delenv("ORCHESTRATOR_MAX_XML_BYTES")
+    monkeypatch.setenv("ORCHESTRATOR_MAX_FMU_BYTES", "100000")
     code, err = _run(system_file, tmp_path, capsys)
-    _one_line_exit_2(code, err, "inflates to more than 100000 bytes", "TORA_COSIM_MAX_FMU_BYTES")
-    monkeypatch.setenv("TORA_COSIM_MAX_FMU_BYTES", "lots")
+    _one_line_exit_2(code, err, "inflates to more than 100000 bytes", "ORCHESTRATOR_MAX_FMU_BYTES")
+    monkeypatch.setenv("ORCHESTRATOR_MAX_FMU_BYTES", "lots")
     code, err = _run(system_file, tmp_path, capsys)
-    _one_line_exit_2(code, err, "TORA_COSIM_MAX_FMU_BYTES='lots': expected a number of bytes")
+    _one_line_exit_2(code, err, "ORCHESTRATOR_MAX_FMU_BYTES='lots': expected a number of bytes")
 
 
 def test_a_zip_bomb_ssd_is_refused_without_inflating_it(system_file, tmp_path):
@@ -263,7 +263,7 @@ def test_a_damaged_cached_kernel_is_rebuilt_not_loaded(tmp_path):
     first = subprocess.run([sys.executable, "-c", KERNEL_PROBE], capture_output=True, text=True, timeout=180,
                            env=os.environ | env)
     assert first.stdout.strip() == "loaded", first.stderr
-    [library] = (tmp_path / "tora-cosim").glob("stepper-*.so")
+    [library] = (tmp_path / "orchestrator").glob("stepper-*.so")
     good = library.read_bytes()
     library.write_bytes(good[: len(good) // 3])  # a truncated cache entry: SIGBUS if it were loaded
     second = subprocess.run([sys.executable, "-c", KERNEL_PROBE], capture_output=True, text=True, timeout=180,

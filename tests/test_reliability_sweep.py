@@ -106,9 +106,9 @@ def test_sigterm_stops_a_cli_sweep_with_130_and_leaves_no_temporary_files(system
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ | {"TMPDIR": str(scratch)},
     )
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not _files(scratch, "tora-fmu-*"):
+    while time.monotonic() < deadline and not _files(scratch, "orchestrator-fmu-*"):
         time.sleep(0.1)  # the workers have extracted the FMUs: runs are going
-    assert _files(scratch, "tora-fmu-*"), "the sweep never started its runs"
+    assert _files(scratch, "orchestrator-fmu-*"), "the sweep never started its runs"
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=90)
     assert process.returncode == 130, err

@@ -68,7 +68,7 @@ def _kill_a_run(system_file: Path, scratch: Path, output: Path) -> list[str]:
     run.send_signal(signal.SIGKILL)
     run.wait(timeout=30)
     left = sorted(set(os.listdir(scratch)) - before)
-    assert any(name.startswith("tora-ssp-") for name in left) and any(name.startswith("tora-fmu-") for name in left)
+    assert any(name.startswith("orchestrator-ssp-") for name in left) and any(name.startswith("orchestrator-fmu-") for name in left)
     return left
 
 
@@ -101,7 +101,7 @@ def test_a_live_runs_folders_are_never_removed(system_file, tmp_path):
     try:
         _wait_until_stepping(live, live_output)
         live_folders = sorted(set(os.listdir(scratch)) - set(killed))
-        assert any(name.startswith("tora-ssp-") for name in live_folders)
+        assert any(name.startswith("orchestrator-ssp-") for name in live_folders)
         _short_run(system_file, scratch, tmp_path / "third.csv")
         assert sorted(os.listdir(scratch)) == live_folders
         size = live_output.stat().st_size

@@ -34,7 +34,7 @@ def both(monkeypatch, used, run):
     """run(label) with the Python loop, then with the kernel; checks which one ran."""
     results = {}
     for label, flag in (("python", "1"), ("kernel", "0")):
-        monkeypatch.setenv("TORA_COSIM_PURE_PYTHON", flag)
+        monkeypatch.setenv("ORCHESTRATOR_PURE_PYTHON", flag)
         used.clear()
         results[label] = run(label)
         assert used and set(used) == {label}
@@ -151,7 +151,7 @@ def test_a_slave_that_steps_in_its_own_way_keeps_the_python_loop(system_file, mo
     class Plain(FmuSlave):
         pass
 
-    monkeypatch.delenv("TORA_COSIM_PURE_PYTHON", raising=False)
+    monkeypatch.delenv("ORCHESTRATOR_PURE_PYTHON", raising=False)
     for cls, loop in ((Shifted, "python"), (Plain, "kernel")):
         monkeypatch.setattr(session, "FmuSlave", cls)
         used.clear()
@@ -288,17 +288,17 @@ def test_a_failure_mid_run_raises_the_same_step_failed_after_the_same_rows(
 
 
 def test_no_compiler_falls_back_silently_but_for_a_debug_line(system_file, tmp_path, monkeypatch, used, caplog):
-    monkeypatch.delenv("TORA_COSIM_PURE_PYTHON", raising=False)
+    monkeypatch.delenv("ORCHESTRATOR_PURE_PYTHON", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", "no-such-c-compiler")
-    with caplog.at_level(logging.DEBUG, logger="tora_cosim.stepper"):
+    with caplog.at_level(logging.DEBUG, logger="orchestrator.stepper"):
         assert stepper.library() is None
         fallback = api.simulate(system_file, stop_time=0.5)
     assert set(used) == {"python"}
-    assert [r.message for r in caplog.records if r.name == "tora_cosim.stepper"] == [
+    assert [r.message for r in caplog.records if r.name == "orchestrator.stepper"] == [
         "C stepping kernel unavailable, using the Python loop: no C compiler 'no-such-c-compiler'"
     ]
-    assert not (tmp_path / "cache" / "tora-cosim").exists()
+    assert not (tmp_path / "cache" / "orchestrator").exists()
     monkeypatch.delenv("CC")
     used.clear()
     assert same_bits(api.simulate(system_file, stop_time=0.5).to_numpy(np.float64), fallback.to_numpy(np.float64))
@@ -310,17 +310,17 @@ def test_an_unwritable_cache_or_a_failing_compiler_falls_back_with_a_warning(tmp
     warning each (not the silent debug line of a machine without a compiler)."""
     (tmp_path / "file").write_text("not a folder")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "file"))
-    with caplog.at_level(logging.DEBUG, logger="tora_cosim.stepper"):
+    with caplog.at_level(logging.DEBUG, logger="orchestrator.stepper"):
         assert stepper.library() is None
         monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
         monkeypatch.setenv("CC", "cc -fno-such-option")
         assert stepper.library() is None and stepper.library() is None
-    records = [r for r in caplog.records if r.name == "tora_cosim.stepper"]
+    records = [r for r in caplog.records if r.name == "orchestrator.stepper"]
     assert [r.levelname for r in records] == ["WARNING", "WARNING"]
     assert "file" in records[0].getMessage()
     assert "cc -fno-such-option failed on _stepper.c: " in records[1].getMessage()
     assert "fno-such-option" in stepper.kernel_problem()
-    assert list((tmp_path / "cache" / "tora-cosim").iterdir()) == []  # no temporary file left
+    assert list((tmp_path / "cache" / "orchestrator").iterdir()) == []  # no temporary file left
 
 
 def test_a_kernel_that_does_not_compile_is_a_warning_and_the_run_goes_on_in_python(
@@ -335,29 +335,29 @@ def test_a_kernel_that_does_not_compile_is_a_warning_and_the_run_goes_on_in_pyth
     broken.write_text(text.replace("#include <math.h>", "#include <math.h>\nint planted_error(void) { return 1 }"))
     monkeypatch.setattr(stepper, "SOURCE", broken)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.delenv("TORA_COSIM_PURE_PYTHON", raising=False)
-    with caplog.at_level(logging.DEBUG, logger="tora_cosim.stepper"):
+    monkeypatch.delenv("ORCHESTRATOR_PURE_PYTHON", raising=False)
+    with caplog.at_level(logging.DEBUG, logger="orchestrator.stepper"):
         first = api.simulate(system_file, stop_time=0.5)
         api.simulate(system_file, stop_time=0.1)
-    warnings = [r.getMessage() for r in caplog.records if r.name == "tora_cosim.stepper"]
+    warnings = [r.getMessage() for r in caplog.records if r.name == "orchestrator.stepper"]
     assert len(warnings) == 1 and caplog.records[0].levelname == "WARNING", warnings
     assert "failed to build or load" in warnings[0] and "_stepper.c" in warnings[0]
     assert "error: expected" in warnings[0], warnings[0]  # the compiler's own message
     assert set(used) == {"python"}
-    monkeypatch.setenv("TORA_COSIM_PURE_PYTHON", "1")
+    monkeypatch.setenv("ORCHESTRATOR_PURE_PYTHON", "1")
     assert same_bits(first.to_numpy(np.float64), api.simulate(system_file, stop_time=0.5).to_numpy(np.float64))
 
 
 def test_the_library_is_built_once_into_the_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     assert stepper.library() is not None
-    built = sorted((tmp_path / "tora-cosim").iterdir())  # the library and the hash recorded at its build
+    built = sorted((tmp_path / "orchestrator").iterdir())  # the library and the hash recorded at its build
     assert len(built) == 2 and built[0].name.startswith("stepper-") and built[0].suffix == ".so"
     assert built[1].name == built[0].name + ".sha256"
     stepper._load.cache_clear()
     mtime = built[0].stat().st_mtime_ns
     assert stepper.library() is not None
-    assert sorted((tmp_path / "tora-cosim").iterdir()) == built and built[0].stat().st_mtime_ns == mtime
+    assert sorted((tmp_path / "orchestrator").iterdir()) == built and built[0].stat().st_mtime_ns == mtime
 
 
 @pytest.mark.parametrize("decimation, total", [(1, 50), (7, 50), (7, 49), (50, 50)])

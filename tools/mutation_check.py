@@ -216,7 +216,7 @@ def run_tests(copy: Path, tests, environment) -> tuple[bool, str]:
 
 
 def environment_for(copy: Path, cache: Path) -> dict[str, str]:
-    environment = {k: v for k, v in os.environ.items() if k != "TORA_COSIM_PURE_PYTHON"}
+    environment = {k: v for k, v in os.environ.items() if k != "ORCHESTRATOR_PURE_PYTHON"}
     environment.update(PYTHONPATH=str(copy), PYTHONDONTWRITEBYTECODE="1", XDG_CACHE_HOME=str(cache))
     return environment
 

@@ -8,15 +8,9 @@ from pathlib import Path
 from typing import Iterator
 
 from .. import session
-from ..session import (
-    Prepared,
-    open_execution,
-    parse_assignment,
-    resolve_connections,
-    run_components,
-    split_instance_variable,
-)
+from ..session import Prepared, parse_assignment, resolve_connections, split_instance_variable
 from .constants import DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME
+from .renamed_environment import adopt_renamed_variables
 from .system import default_system, resolve_system
 
 __all__ = [
@@ -45,12 +39,28 @@ def simulate(system: str | Path | None = None, **options):
     ``progress``, ``observers``); stop time and step default to the SSP's, then to
     30 s and 1 ms.
     """
+    adopt_renamed_variables()
     return session.simulate(resolve_system(system), **{**_DEFAULTS, **options})
 
 
 @contextmanager
 def prepared_system(system: str | Path | None = None, *args, **options) -> Iterator[Prepared]:
     """:func:`orchestrator.session.prepared_system` with the project's defaults."""
+    adopt_renamed_variables()
     path = resolve_system(system)
     with session.prepared_system(path, *args, **{**_DEFAULTS, **options}) as prepared:
         yield prepared
+
+
+@contextmanager
+def open_execution(*args, **options) -> Iterator:
+    """:func:`orchestrator.session.open_execution`, reading the renamed environment variables."""
+    adopt_renamed_variables()
+    with session.open_execution(*args, **options) as execution:
+        yield execution
+
+
+def run_components(*args, **options):
+    """:func:`orchestrator.session.run_components`, reading the renamed environment variables."""
+    adopt_renamed_variables()
+    return session.run_components(*args, **options)

@@ -20,6 +20,7 @@ from ..literals import integer_option, real_option
 from ..protocol import ALGORITHMS, MasterError, OutputFailed, StepFailed
 from ..stopping import STOP_SIGNALS_RECEIVED, quiet_finalizers
 from .constants import DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME
+from .renamed_environment import adopt_renamed_variables
 
 __all__ = ["main"]
 
@@ -308,6 +309,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     work cleans up after.  The console script (:mod:`.entry`) handles them before this
     module is imported and again after this returns."""
     STOP_SIGNALS_RECEIVED.clear()
+    adopt_renamed_variables()
     previous = {number: signal.signal(number, _interrupt) for number in (signal.SIGINT, *STOP_SIGNALS)}
     collection.defer()  # while the command imports what it needs (see orchestrator.collection)
     try:

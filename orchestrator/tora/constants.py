@@ -11,12 +11,14 @@ __all__ = [
     "DEFAULT_BUILD_DIR",
     "DEFAULT_STEP_SIZE",
     "DEFAULT_STOP_TIME",
+    "GENERATION_TOOL",
     "INSTANCE_OF_MODEL",
     "JACOBI_PARAMETER_SET",
     "MODES",
     "MODE_PARAMETER",
     "NATIVE_INSTANCE_OF_MODEL",
     "NATIVE_SYSTEM_FILE",
+    "PARAMETER_SET_ANNOTATION",
     "SYSTEM_FILE",
     "UNITS",
 ]
@@ -29,6 +31,10 @@ DEFAULT_STEP_SIZE = 0.001
 DEFAULT_STOP_TIME = 30.0
 #: Named parameter set for Jacobi masters (Q1 lags one step: response_delay = 1).
 JACOBI_PARAMETER_SET = "jacobi"
+#: What the SSP files we write say made them, and the annotation type of their named sets
+#: (docs/other-tools.md: what other masters do with it).
+GENERATION_TOOL = "tora-cosim"
+PARAMETER_SET_ANNOTATION = "org.tora-cosim.parameter-set"
 
 #: FMU model name -> instance name in the default system (stepping order).
 INSTANCE_OF_MODEL = {"SsgfptController": "controller", "ToraPlant": "plant"}

@@ -17,10 +17,12 @@ from .constants import (
     DEFAULT_BUILD_DIR,
     DEFAULT_STEP_SIZE,
     DEFAULT_STOP_TIME,
+    GENERATION_TOOL,
     INSTANCE_OF_MODEL,
     JACOBI_PARAMETER_SET,
     NATIVE_INSTANCE_OF_MODEL,
     NATIVE_SYSTEM_FILE,
+    PARAMETER_SET_ANNOTATION,
     SYSTEM_FILE,
 )
 
@@ -167,6 +169,8 @@ def closed_loop_system(name: str, fmus: dict[str, Path], instance_of_model: dict
         # its fixed-step algorithm is Jacobi, so that set is the Jacobi pairing.  Ecos
         # and our master apply it only when asked by name (docs/other-tools.md).
         default_parameter_set=JACOBI_PARAMETER_SET,
+        generation_tool=GENERATION_TOOL,
+        parameter_set_annotation=PARAMETER_SET_ANNOTATION,
     )
     return system
 
@@ -205,9 +209,9 @@ def default_system(build_dir: Path | None = None, native: bool = False) -> Path:
 def default_cache() -> Path:
     """Where :func:`default_system` builds: the user cache, one folder per version."""
     from .. import __version__
-    from ..stepper import cache_folder
+    from ..environment import user_cache_root
 
-    return cache_folder() / __version__ / "build"
+    return user_cache_root() / "tora-cosim" / __version__ / "build"
 
 
 def _sources_digest() -> str:

@@ -14,6 +14,7 @@ from ...protocol import MasterError, StepFailed
 from ..api import simulate
 from ..constants import AXES
 from ..metrics import axis_metrics, cycle_table
+from ..renamed_environment import adopt_renamed_variables
 from .spec import MEAN_METRICS
 
 __all__ = ["executing_seconds", "exit_at_once", "one_line", "run_metrics", "run_point", "system_file_name"]
@@ -112,6 +113,7 @@ def run_point(task: Mapping[str, object], system: str | os.PathLike | None = Non
     the status.  Never raises for a failing run.  On a worker the system file is the
     sweep's copy (see :func:`_system_path`); ``system`` names a file directly instead."""
     began = clock.perf_counter()
+    adopt_renamed_variables()  # a worker started apart from the sweep has its own environment
     _use_sweep_scratch()
     result: dict[str, object] = {"worker": _worker_name()}
     try:
