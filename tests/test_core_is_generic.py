@@ -114,3 +114,21 @@ def test_the_command_line_reads_the_old_names(monkeypatch, capsys):
         main(["--version"])
     assert os.environ["ORCHESTRATOR_MAX_XML_BYTES"] == "123"
     assert "TORA_COSIM_MAX_XML_BYTES is deprecated" in capsys.readouterr().err
+
+
+def test_ssp_parameter_sets_carry_the_writers_annotation_and_any_reader_takes_it(tmp_path):
+    from orchestrator.ssp import ComponentSpec, SspError, SystemSpec, load_ssp, write_ssp
+
+    fmu = tmp_path / "A.fmu"
+    fmu.write_bytes(b"not read by the writer")
+    sets = {"fast": {"a": {"k": 2}}}
+    for annotation in ("org.orchestrator.parameter-set", "org.example.parameter-set"):
+        spec = SystemSpec("S", [ComponentSpec("a", fmu, {"k": 1})], [], step_size=0.01, parameter_sets=sets,
+                          generation_tool="example", parameter_set_annotation=annotation)
+        path = write_ssp(tmp_path / "S.ssp", spec)
+        with load_ssp(path) as loaded:
+            assert loaded.spec.parameter_sets["fast"]["a"]["k"] == "2"
+            assert loaded.spec.components[0].start_values["k"] == "1"
+    spec.parameter_set_annotation = "org.example.always"
+    with pytest.raises(SspError, match="does not end in '.parameter-set'"):
+        write_ssp(tmp_path / "T.ssp", spec)
