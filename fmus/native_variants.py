@@ -1,9 +1,9 @@
-"""The native FMUs for every FMI version: ``build/`` holds the FMI 2.0 ones (from
-fmus/build.py), ``build/fmi3/`` the FMI 3.0 co-simulation (and, for the plant, Model
+"""The native FMUs for every FMI version: ``out/`` holds the FMI 2.0 ones (from
+fmus/build.py), ``out/fmi3/`` the FMI 3.0 co-simulation (and, for the plant, Model
 Exchange) variants of the same models, with the same names, variables and value
 references, and the same reference sets (``extra/org.fmi-standard.fmi-ls-ref/``).
 
-The FMI 3.0 closed loop (``build/fmi3/ToraClosedLoopNative.fmu``, fmpy's container
+The FMI 3.0 closed loop (``out/fmi3/ToraClosedLoopNative.fmu``, fmpy's container
 around these two) is built by orchestrator/tora/system.py with fmus/closed_loop.py.
 """
 
@@ -26,7 +26,7 @@ FMI3_FOLDER = "fmi3"
 
 def build_native_fmi3(out_dir: Path, cc: str | None = None) -> dict[str, Path]:
     """Build ToraPlantNative.fmu and SsgfptControllerNative.fmu for FMI 3.0 into
-    out_dir (e.g. build/fmi3/); returns model name -> path.  Raises
+    out_dir (e.g. out/fmi3/); returns model name -> path.  Raises
     fmus.native_build.CompilerNotFound without a C compiler."""
     built = {}
     for name, build in ((MODEL_IDENTIFIER, build_native_plant), (CONTROLLER_IDENTIFIER, build_native_controller)):

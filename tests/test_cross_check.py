@@ -32,9 +32,9 @@ def readme_command(readme: Path) -> str:
 
 @pytest.fixture(scope="module")
 def checkout(built, tmp_path_factory) -> Path:
-    """A folder laid out as a source checkout after 'tora-cosim build': build/ and fmus/."""
+    """A folder laid out as a source checkout after 'tora-cosim build': out/ and fmus/."""
     root = tmp_path_factory.mktemp("checkout")
-    (root / "build").symlink_to(built, target_is_directory=True)
+    (root / "out").symlink_to(built, target_is_directory=True)
     (root / "fmus").symlink_to(FMU_FOLDER, target_is_directory=True)
     return root
 
@@ -46,10 +46,10 @@ def reproductions(checkout, tmp_path_factory) -> dict[tuple[str, str, str], Path
     folders, processes = {}, []
     for model, scenario, mode in SETS:
         work = tmp_path_factory.mktemp(f"{model}-{scenario}-{mode}")
-        for name in ("build", "fmus"):
+        for name in ("out", "fmus"):
             (work / name).symlink_to(checkout / name, target_is_directory=True)
         command = readme_command(reference_folder(FMU_FOLDER, model, scenario, mode) / "README.md")
-        assert command.startswith(f"fmpy simulate build/{model}.fmu ")
+        assert command.startswith(f"fmpy simulate out/{model}.fmu ")
         folders[(model, scenario, mode)] = work
         processes.append(start_program(command, work))
     for process in processes:
@@ -127,7 +127,7 @@ def single_results(checkout, tmp_path_factory):
     """The plant and the controller alone under fmpy simulate (independent, non_adaptive),
     and the plant with a perturbed mass."""
     out = tmp_path_factory.mktemp("single")
-    for name in ("build", "fmus"):
+    for name in ("out", "fmus"):
         (out / name).symlink_to(checkout / name, target_is_directory=True)
     for model in ("ToraPlant", "SsgfptController"):
         run_program(readme_command(reference_folder(FMU_FOLDER, model, "independent", "non_adaptive") / "README.md"),

@@ -1,7 +1,7 @@
 """The commands of the README's "A first look", docs/usage.md's "Swapping a block, FMU
 state", docs/fmus.md's "With `fmpy simulate`" and of docs/other-tools.md, extracted from the Markdown and run as written
 (shell blocks of one section as one bash script, each Python block as a script) in a
-folder with the built FMUs under build/ and the sources' fmus/ beside it.  Only the
+folder with the built FMUs under out/ and the sources' fmus/ beside it.  Only the
 stop times are shortened (to at most 6 s, which still covers the 5 s reference sets;
 Ecos to 2 s; 30000 steps to 2000 in the Python snippets).  Each command must do
 what the text says: the CSV it names, ``No problems found.``, ``check passed``, a table."""
@@ -100,7 +100,7 @@ CASES = [
 def workspace_of(built, tmp_path_factory):
     def make() -> Path:
         folder = tmp_path_factory.mktemp("docs")
-        shutil.copytree(built, folder / "build")
+        shutil.copytree(built, folder / "out")
         (folder / "fmus").symlink_to(FMU_FOLDER, target_is_directory=True)
         return folder
 

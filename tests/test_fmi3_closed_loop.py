@@ -1,5 +1,5 @@
 """The FMI 3.0 native FMUs in the master: the all-FMI-3.0 closed loop
-(build/fmi3/ToraClosedLoopNative.ssp) and both mixes of an FMI 3.0 and an FMI 2.0 FMU
+(out/fmi3/ToraClosedLoopNative.ssp) and both mixes of an FMI 3.0 and an FMI 2.0 FMU
 give the FMI 2.0 loop's rows to the last bit, Gauss-Seidel and Jacobi, through the C
 kernel and the Python loop; check accepts them; a sweep runs the FMI 3.0 system."""
 
@@ -15,7 +15,7 @@ from orchestrator.api import simulate
 from tests.helpers import require_c_kernel, spy_on_loops
 
 STOP = 3.0
-CASES = {  # name -> (system, components swapped in from build/fmi3/)
+CASES = {  # name -> (system, components swapped in from out/fmi3/)
     "all FMI 3.0": ("fmi3/ToraClosedLoopNative.ssp", {}),
     "FMI 3.0 plant, FMI 2.0 controller": ("ToraClosedLoopNative.ssp", {"plant": "fmi3/ToraPlantNative.fmu"}),
     "FMI 2.0 plant, FMI 3.0 controller": ("ToraClosedLoopNative.ssp",

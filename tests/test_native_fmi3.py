@@ -1,5 +1,5 @@
 """The FMI 3.0 variants of the native FMUs (fmus/native/fmi3_functions.c over the same
-model core; build/fmi3/): valid against the FMI 3.0 schema, the instantiation token
+model core; out/fmi3/): valid against the FMI 3.0 schema, the instantiation token
 checked, the same numbers as the FMI 2.0 FMUs to the last bit (each reference set
 reproduced exactly; plant runs at steps where the integrator rejects substeps), FMU
 state get/set/serialize."""

@@ -444,7 +444,7 @@ def test_the_api_builds_its_default_system_in_the_user_cache_not_the_working_fol
                                env=os.environ | {"XDG_CACHE_HOME": str(cache), "PYTHONPATH": str(ROOT)})
     assert completed.returncode == 0, completed.stderr
     assert completed.stdout.strip() == "11"
-    assert list(work.iterdir()) == []  # no build/ (nor anything else) in the caller's folder
+    assert list(work.iterdir()) == []  # no out/ (nor anything else) in the caller's folder
     folder = cache / "tora-cosim" / __version__ / "build"
     assert (folder / "ToraClosedLoop.ssp").exists() and (folder / "sources.sha256").exists()
 

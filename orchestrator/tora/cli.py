@@ -32,7 +32,7 @@ EXIT_INTERRUPTED = 130
 def _add_build(sub) -> None:
     p = sub.add_parser("build", help="build the FMUs (pythonfmu, and native with a C compiler), the system files "
                                      "and the closed loops as one FMU each")
-    p.add_argument("--out", type=Path, default=DEFAULT_BUILD_DIR, help="output folder (default: build/)")
+    p.add_argument("--out", type=Path, default=DEFAULT_BUILD_DIR, help="output folder (default: out/)")
     p.add_argument("--cross-check", type=Path, metavar="DIR",
                    help="also write the FMI cross-check layout (DIR/fmus/2.0/cs/linux64/tora-cosim/...)")
     p.set_defaults(handler=_build)
@@ -204,7 +204,7 @@ def _check(args) -> int:
 def _add_references(sub) -> None:
     p = sub.add_parser("references", help="regenerate the committed reference sets (source checkout)")
     p.add_argument("--fmus-dir", type=Path, default=None, help="folder of the FMU sources (default: the fmus package)")
-    p.add_argument("--build-dir", type=Path, help="folder of built FMUs and ToraClosedLoop.ssp (default: a fresh build in build/)")
+    p.add_argument("--build-dir", type=Path, help="folder of built FMUs and ToraClosedLoop.ssp (default: a fresh build in out/)")
     p.set_defaults(handler=_references)
 
 

@@ -23,8 +23,8 @@ __all__ = [
     "UNITS",
 ]
 
-#: Where ``tora-cosim build`` and the default system live.
-DEFAULT_BUILD_DIR = Path("build")
+#: Where ``tora-cosim build`` writes: a folder of its own, not setuptools' ``build/``.
+DEFAULT_BUILD_DIR = Path("out")
 SYSTEM_FILE = "ToraClosedLoop.ssp"
 #: The paper's control cycle (1 ms) and six rotations of the (2, 2, 1) s slots.
 DEFAULT_STEP_SIZE = 0.001

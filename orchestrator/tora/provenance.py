@@ -1,5 +1,5 @@
 """What produced a result: tool and package versions, the experiment, and the FMUs
-that actually ran (read from the system file's own archive, not from build/)."""
+that actually ran (read from the system file's own archive, not from out/)."""
 
 from __future__ import annotations
 

@@ -86,7 +86,7 @@ CLOSED_LOOP_COLUMNS = tuple(f"plant.{c}" for c in PLANT_COLUMNS) + tuple(f"contr
 
 @dataclass(frozen=True)
 class ReferenceModel:
-    """An FMU with reference sets: build/<name>.fmu, the instance of the system it
+    """An FMU with reference sets: out/<name>.fmu, the instance of the system it
     stands in for (None: it is that whole closed loop, as one FMU), its columns and
     the system file (in the build folder) its sets come from."""
 
@@ -228,7 +228,7 @@ def write_reference_set(model: ReferenceModel, build_dir: Path, fmus_dir: Path, 
                    f"RelTol, {PLANT_RTOL!r}\n")
     readme = folder / "README.md"
     readme.write_text(set_readme(model.name, scenario, mode, start_values(model, scenario, mode, fmu),
-                                 fmu=f"build/{model.name}.fmu",
+                                 fmu=f"out/{model.name}.fmu",
                                  folder=f"{folder.relative_to(fmus_dir.parent).as_posix()}/"))
     return [*written, opt, readme]
 
