@@ -187,7 +187,7 @@ def test_cli_grid_on_two_local_workers_equals_single_runs(system_file, tmp_path,
 
 SWEEP_PROCESS = """
 import gc, sys
-from orchestrator import collection
+from orchestrator import startup_gc
 from orchestrator.tora.cli import main
 from orchestrator.tora.sweep.cluster import Cluster
 from orchestrator.tora.sweep.worker import run_point
@@ -198,7 +198,7 @@ for name in ("first", "second"):
     assert code == 0, (name, code)
 assert "pandas" not in sys.modules, "the sweep imported pandas in the client"
 assert gc.isenabled(), "the sweep left garbage collection off"
-collection.defer()  # as the command line does before a cluster starts
+startup_gc.defer()  # as the command line does before a cluster starts
 cluster = Cluster(workers=1)
 try:
     assert gc.isenabled(), "collection is still off after the cluster started"

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Callable, Sequence
 
-from .. import __version__, collection
+from .. import __version__, startup_gc
 from ..literals import integer_option, real_option
 from ..protocol import ALGORITHMS, MasterError, OutputFailed, StepFailed
 from ..stopping import STOP_SIGNALS_RECEIVED, quiet_finalizers
@@ -311,7 +311,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     STOP_SIGNALS_RECEIVED.clear()
     adopt_renamed_variables()
     previous = {number: signal.signal(number, _interrupt) for number in (signal.SIGINT, *STOP_SIGNALS)}
-    collection.defer()  # while the command imports what it needs (see orchestrator.collection)
+    startup_gc.defer()  # while the command imports what it needs (see orchestrator.startup_gc)
     try:
         return _main(argv)
     except KeyboardInterrupt as interruption:  # before the arguments were understood
@@ -326,7 +326,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tora-cosim: interrupted ({_stopped_by()})", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
-        collection.resume(freeze=False)
+        startup_gc.resume(freeze=False)
         for number, handler in previous.items():
             signal.signal(number, handler)
 
@@ -343,7 +343,7 @@ def _main(argv: Sequence[str] | None) -> int:
         debug = argparse.Namespace(debug="--debug" in (sys.argv[1:] if argv is None else argv))
         return _report(debug, EXIT_USAGE, f"error: {error}")
     if not getattr(args, "resumes_collection", False):  # the sweep resumes it before its cluster starts
-        collection.resume()
+        startup_gc.resume()
     # The CLI shows the FMUs' messages through the FMI log itself (see fmus/support.py).
     os.environ.setdefault("TORA_COSIM_FMU_STDERR", "0")
     logging.basicConfig(

@@ -25,7 +25,7 @@ import signal
 import threading
 from pathlib import Path
 
-from ... import collection
+from ... import startup_gc
 from ...tempfolders import make_temp_folder
 from .spec import SweepError
 from .worker import SCRATCH_VARIABLE, one_line
@@ -215,7 +215,7 @@ class Cluster:
         else:
             count = check_workers(workers)
             _import_what_runs_need()
-        collection.resume()  # the imports are done; forked workers start with them frozen
+        startup_gc.resume()  # the imports are done; forked workers start with them frozen
         if scheduler:
             try:
                 self.client = Client(scheduler, timeout=f"{timeout}s")

@@ -88,7 +88,7 @@ def add_subcommand(sub) -> None:
                    help=f"column drawn in the heatmap of a 2-D grid (default: {DEFAULT_METRIC}, the mean over "
                         "q1..q3 of each axis's largest |qN_i - q_i| at its slot ends)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
-    # Garbage collection stays off until the cluster starts (orchestrator.collection).
+    # Garbage collection stays off until the cluster starts (orchestrator.startup_gc).
     p.set_defaults(handler=command, resumes_collection=True)
 
 
