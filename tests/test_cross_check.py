@@ -16,17 +16,20 @@ from fmus.build import FMU_FOLDER
 from fmus.reference_sets import REFERENCE_LAYER, reference_files
 from orchestrator.tora.cli import main
 from orchestrator.tora.constants import MODES
+from orchestrator.tora.open_loop_sets import OPEN_LOOP_MODE, OPEN_LOOP_MODELS, OPEN_LOOP_SCENARIO
 from orchestrator.tora.references import REFERENCE_MODELS, reference_folder
 from orchestrator.tora.scenarios import OVERRIDES as SCENARIOS
 from tests.fmpy_cli import column_differences, finish_program, read_result, run_program, start_program
 
 SETS = [(m.name, s, mode) for m in REFERENCE_MODELS for s in SCENARIOS for mode in MODES]
+SETS += [(model, OPEN_LOOP_SCENARIO, OPEN_LOOP_MODE) for model in OPEN_LOOP_MODELS]
 
 
 def readme_command(readme: Path) -> str:
-    """The one fenced command of a reference set's readme."""
+    """The fenced command of a reference set's readme that reproduces it (the first;
+    an open-loop set's readme adds the Model Exchange commands)."""
     blocks = re.findall(r"^```\n(.*?)\n```$", readme.read_text(), flags=re.S | re.M)
-    assert len(blocks) == 1, readme
+    assert len(blocks) == (2 if OPEN_LOOP_SCENARIO in readme.parts else 1), readme
     return blocks[0]
 
 
@@ -96,7 +99,8 @@ def test_the_plant_saw_the_torque_of_each_cycle_over_that_cycle():
 @pytest.mark.parametrize("model", [m.name for m in REFERENCE_MODELS])
 def test_each_fmu_ships_its_reference_sets(built, model):
     files = reference_files(FMU_FOLDER / model)
-    assert len([f for f in files if f.name == f"{model}_ref.csv"]) == len(SCENARIOS) * len(MODES)
+    open_loop = 1 if model in OPEN_LOOP_MODELS else 0  # the plants' hanging-beam set
+    assert len([f for f in files if f.name == f"{model}_ref.csv"]) == len(SCENARIOS) * len(MODES) + open_loop
     with zipfile.ZipFile(built / f"{model}.fmu") as archive:
         for path in files:
             name = f"{REFERENCE_LAYER}/{path.relative_to(FMU_FOLDER / model / 'references').as_posix()}"

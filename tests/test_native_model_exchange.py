@@ -2,15 +2,17 @@
 with their derivatives declared, no event indicators, Q1..Q3 inputs; integrated by
 fmpy's CVode it reproduces the co-simulation plant.
 
-The plant's reference sets are open-loop runs of an upright (unstable) beam under the
-recorded torques: any difference between two integrators grows about e^(3.7 t), so
-CVode at rtol 1e-10 stays within 1e-6 of the co-simulation reference for the first
-0.9 s (then the gap is the instability's, and it shrinks as the tolerance tightens);
-the hanging beam (q1 = pi, stable) is reproduced within 1e-6 over 5 s."""
+The plant's closed-loop reference sets are open-loop replays of an upright (unstable)
+beam under the recorded torques: any difference between two integrators grows about
+e^(3.7 t), so CVode at rtol 1e-10 stays within 1e-6 of the co-simulation reference
+for the first 0.9 s only (then the gap is the instability's, and it shrinks as the
+tolerance tightens).  The open-loop set ``hanging-beam/open-loop`` (the beam hanging,
+torques varying every step) is reproduced within 1e-6 over its whole 5 s by the
+command its readme shows."""
 
 from __future__ import annotations
 
-import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -22,6 +24,8 @@ from fmpy.util import read_csv
 
 from fmus.native_build import FMU_FOLDER, build_native_plant
 from fmus.native_variants import hold_inputs
+from orchestrator.tora.open_loop_sets import OPEN_LOOP_MODE, OPEN_LOOP_SCENARIO
+from tests.fmpy_cli import run_program
 from tests.helpers import c_compiler
 
 # They build native FMUs: the integration tier (see tests/conftest.py).
@@ -30,6 +34,7 @@ pytestmark = [pytest.mark.skipif(c_compiler() is None, reason="no C compiler to 
 MODEL = "ToraPlantNative"
 STATES = ["q1", "q2", "q3", "dq1", "dq2", "dq3"]
 REFERENCE = FMU_FOLDER / MODEL / "references" / "independent" / "adaptive"
+HANGING = FMU_FOLDER / MODEL / "references" / OPEN_LOOP_SCENARIO / OPEN_LOOP_MODE
 
 
 @pytest.fixture(scope="module")
@@ -77,8 +82,10 @@ def _errors(result, reference) -> np.ndarray:
     return np.max([np.abs(rows[q] - reference[q]) for q in ("q1", "q2", "q3")], axis=0)
 
 
-def test_fmpy_cvode_reproduces_the_cosimulation_reference(plants, held, tmp_path):
-    """The README's command, FMI 2.0, through fmpy's command line."""
+def test_fmpy_cvode_follows_the_upright_set_for_the_first_second_only(plants, held, tmp_path):
+    """The command on an upright (closed-loop) set, FMI 2.0, through fmpy's command
+    line: within 1e-6 up to 0.9 s, beyond it from about 1 s on (the instability's gap,
+    which is why the docs point to the hanging-beam set)."""
     out = tmp_path / "me.csv"
     command = [sys.executable, "-m", "fmpy", "simulate", str(plants["2.0"]), "--interface-type",
                "ModelExchange", "--solver", "CVode", "--relative-tolerance", "1e-10", "--input-file", str(held),
@@ -87,8 +94,10 @@ def test_fmpy_cvode_reproduces_the_cosimulation_reference(plants, held, tmp_path
     assert completed.returncode == 0, completed.stderr
     reference = read_csv(str(REFERENCE / f"{MODEL}_ref.csv"))
     errors = _errors(read_csv(str(out)), reference)
-    early = reference["time"] <= 0.9
-    assert errors[early].max() < 1e-6
+    assert errors[reference["time"] <= 0.9].max() < 1e-6
+    first_beyond = reference["time"][np.argmax(errors > 1e-6)]
+    assert 0.9 < first_beyond < 1.5, first_beyond
+    assert errors[reference["time"] >= 2.0].min() > 1e-6
 
 
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
@@ -106,24 +115,37 @@ def test_the_gap_after_the_first_second_is_the_solvers_and_shrinks_with_its_tole
     assert gaps[1] < 1e-6
 
 
+def _fenced_blocks(readme: Path) -> list[str]:
+    return re.findall(r"^```\n(.*?)\n```$", readme.read_text(), flags=re.S | re.M)
+
+
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
-def test_the_hanging_beam_over_five_seconds(plants, tmp_path, version):
-    step = 0.01
-    times = np.arange(0.0, 5.0 + step / 2, step)
-    staircase = np.array([(t, 2.0 * math.sin(2.0 * t), 0.3, -0.5) for t in times],
-                         dtype=[("time", float), ("Q1", float), ("Q2", float), ("Q3", float)])
-    path = tmp_path / "stairs.csv"
-    with open(path, "w") as handle:
-        handle.write('"time","Q1","Q2","Q3"\n')
-        for row in staircase:
-            handle.write(",".join(repr(float(x)) for x in row) + "\n")
-    start = {"q1_0": math.pi}
-    cosimulation = simulate_fmu(str(plants[version]), fmi_type="CoSimulation", input=staircase, stop_time=5.0,
-                                step_size=step, output_interval=step, start_values=start, output=STATES)
-    exchange = simulate_fmu(str(plants[version]), fmi_type="ModelExchange", solver="CVode",
-                            relative_tolerance=1e-10, input=read_csv(str(hold_inputs(path, tmp_path / "held.csv"))),
-                            stop_time=5.0, output_interval=step, start_values=start, output=STATES)
-    rows = _at_reference_times(exchange, cosimulation["time"])
-    assert np.abs(cosimulation["q1"] - math.pi).max() > 0.1  # it swings
-    for q in ("q1", "q2", "q3"):
-        assert np.abs(rows[q] - cosimulation[q]).max() < 1e-6, q
+def test_the_readme_command_reproduces_the_hanging_beam_set_over_five_seconds(plants, tmp_path, version):
+    """The set readme's Model Exchange commands as a user types them (hold the input,
+    fmpy simulate --interface-type ModelExchange --solver CVode), in a folder laid out
+    as a checkout: q within 1e-6 of the co-simulation plant's _ref.csv at every row."""
+    build = tmp_path / "build"
+    (build / "fmi3").mkdir(parents=True)
+    (build / f"{MODEL}.fmu").symlink_to(plants["2.0"])
+    (build / "fmi3" / f"{MODEL}.fmu").symlink_to(plants["3.0"])
+    (tmp_path / "fmus").symlink_to(FMU_FOLDER, target_is_directory=True)
+    hold, simulate = _fenced_blocks(HANGING / "README.md")[1].splitlines()
+    assert simulate.startswith(f"fmpy simulate build/{MODEL}.fmu --interface-type ModelExchange --solver CVode "
+                               "--relative-tolerance 1e-10 --input-file held.csv")
+    assert "--start-values q1_0 3.141592653589793" in simulate
+    if version == "3.0":
+        simulate = simulate.replace(f"build/{MODEL}.fmu", f"build/fmi3/{MODEL}.fmu")
+    run_program([sys.executable, *hold.split()[1:]], tmp_path)
+    run_program(simulate, tmp_path, timeout=600)
+    reference = read_csv(str(HANGING / f"{MODEL}_ref.csv"))
+    assert reference["time"][-1] >= 5.0
+    assert np.abs(reference["q1"] - np.pi).max() > 0.2  # it swings
+    errors = _errors(read_csv(str(tmp_path / f"{MODEL}_me.csv")), reference)
+    assert errors.max() < 1e-6, errors.max()
+
+
+def test_the_hanging_beam_set_holds_torques_that_vary_every_step():
+    inputs = read_csv(str(HANGING / f"{MODEL}_in.csv"))
+    for name in ("Q1", "Q2", "Q3"):
+        assert np.abs(inputs[name]).max() > 0.2, name
+        assert (np.diff(inputs[name]) != 0).mean() > 0.99, name

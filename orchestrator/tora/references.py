@@ -258,14 +258,18 @@ def set_readme(model: str, scenario: str, mode: str, values: Mapping[str, str], 
 
 
 def write_references(build_dir: Path, fmus_dir: Path, models=REFERENCE_MODELS) -> list[Path]:
-    """Every reference set of every model (scenarios x modes)."""
-    return [
+    """Every reference set of every model (scenarios x modes), and the plants' open-loop
+    set (:mod:`.open_loop_sets`)."""
+    from .open_loop_sets import write_open_loop_sets  # it builds on this module
+
+    closed_loop = [
         path
         for model in models
         for scenario in OVERRIDES
         for mode in MODES
         for path in write_reference_set(model, build_dir, Path(fmus_dir), scenario, mode)
     ]
+    return closed_loop + write_open_loop_sets(build_dir, Path(fmus_dir), tuple(m.name for m in models))
 
 
 def regenerate_references(build_dir: Path | None = None, fmus_dir: Path | None = None) -> list[Path]:
