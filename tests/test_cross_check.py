@@ -16,8 +16,13 @@ from fmus.build import FMU_FOLDER
 from fmus.reference_sets import REFERENCE_LAYER, reference_files
 from orchestrator.tora.cli import main
 from orchestrator.tora.constants import MODES
-from orchestrator.tora.open_loop_sets import OPEN_LOOP_MODE, OPEN_LOOP_MODELS, OPEN_LOOP_SCENARIO
-from orchestrator.tora.references import REFERENCE_MODELS, reference_folder
+from orchestrator.tora.references import (
+    OPEN_LOOP_MODE,
+    OPEN_LOOP_MODELS,
+    OPEN_LOOP_SCENARIO,
+    REFERENCE_MODELS,
+    reference_folder,
+)
 from orchestrator.tora.scenarios import OVERRIDES as SCENARIOS
 from tests.fmpy_cli import column_differences, finish_program, read_result, run_program, start_program
 

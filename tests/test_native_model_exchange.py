@@ -24,7 +24,7 @@ from fmpy.util import read_csv
 
 from fmus.native_build import FMU_FOLDER, build_native_plant
 from fmus.native_variants import hold_inputs
-from orchestrator.tora.open_loop_sets import OPEN_LOOP_MODE, OPEN_LOOP_SCENARIO
+from orchestrator.tora.references import OPEN_LOOP_MODE, OPEN_LOOP_SCENARIO
 from tests.fmpy_cli import run_program
 from tests.helpers import c_compiler
 
