@@ -3,10 +3,9 @@
 One writer for both versions and both interfaces: the variables (dicts of name,
 type, causality, variability, description, unit, start, in value-reference order)
 and, for a model with continuous states, which variable is the derivative of which.
-The ModelStructure rule is written once (:func:`structure`): every output is an
-Output; the state derivatives are Derivatives (ContinuousStateDerivative in 3.0); the
-InitialUnknowns are the outputs, the derivatives and the calculated parameters whose
-``initial`` is not "exact" (here all of them: none has a start).
+The ModelStructure and the LogCategories come from :mod:`fmus.model_structure`, the
+one writer the pythonfmu FMUs use too (an output variable may declare its
+``dependencies``, see there).
 """
 
 from __future__ import annotations
@@ -15,6 +14,7 @@ from pathlib import Path
 from typing import Protocol
 from xml.etree import ElementTree
 
+from .model_structure import LOG_CATEGORIES, structure, write_log_categories, write_model_structure
 from .units import add_units, unit_definitions
 
 
@@ -32,28 +32,10 @@ __all__ = ["AUTHOR", "LOG_CATEGORIES", "TIME_NAME", "build_description", "model_
 
 AUTHOR = "tora-cosim"
 GENERATION_TOOL = "tora-cosim fmus/native_build.py"
-#: The log categories of the native FMUs (those of pythonfmu's ToraPlant.fmu, in its
-#: order); fmus/native/instance.c accepts exactly these names.
-LOG_CATEGORIES = {
-    "logStatusWarning": "Log messages with fmi2Warning status.",
-    "logStatusDiscard": "Log messages with fmi2Discard status.",
-    "logStatusError": "Log messages with fmi2Error status.",
-    "logStatusFatal": "Log messages with fmi2Fatal status.",
-    "logAll": "Log all messages.",
-}
 #: FMI 3.0 wants one independent variable; its value reference follows the model's
 #: (fmus/native/fmi3_functions.c answers it with the current time).
 TIME_NAME = "time"
 _FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
-
-
-def structure(variables: list[dict], derivatives: dict[str, str]) -> dict[str, list[int]]:
-    """Positions (0-based, value-reference order) of the Outputs, the Derivatives and
-    the InitialUnknowns (FMI 2.0 section 2.2.8, FMI 3.0 section 2.4.8)."""
-    outputs = [i for i, v in enumerate(variables) if v["causality"] == "output"]
-    derived = [i for i, v in enumerate(variables) if v["name"] in derivatives]
-    calculated = [i for i, v in enumerate(variables) if v["causality"] == "calculatedParameter"]
-    return {"outputs": outputs, "derivatives": derived, "initial": sorted(set(outputs + derived + calculated))}
 
 
 def _start_text(variable: dict) -> str:
@@ -101,9 +83,7 @@ def _interfaces(root: ElementTree.Element, fmu: NativeFmu, version: str) -> None
 
 
 def _common_tail(root: ElementTree.Element, fmu: NativeFmu) -> None:
-    categories = ElementTree.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES.items():
-        ElementTree.SubElement(categories, "Category", name=name, description=text)
+    write_log_categories(root)
     ElementTree.SubElement(root, "DefaultExperiment", {k: repr(v) for k, v in fmu.default_experiment.items()})
 
 
@@ -142,22 +122,6 @@ def _fmi3_variables(root: ElementTree.Element, variables: list[dict], derivative
         ElementTree.SubElement(element, _FMI3_TYPES[v.get("type", "Real")], attributes)
 
 
-def _structure(root: ElementTree.Element, variables: list[dict], derivatives: dict[str, str], version: str) -> None:
-    positions = structure(variables, derivatives)
-    element = ElementTree.SubElement(root, "ModelStructure")
-    if version == "2.0":
-        for tag, key in (("Outputs", "outputs"), ("Derivatives", "derivatives"), ("InitialUnknowns", "initial")):
-            if positions[key]:
-                parent = ElementTree.SubElement(element, tag)
-                for i in positions[key]:
-                    ElementTree.SubElement(parent, "Unknown", index=str(i + 1))
-        return
-    for tag, key in (("Output", "outputs"), ("ContinuousStateDerivative", "derivatives"),
-                     ("InitialUnknown", "initial")):
-        for i in positions[key]:
-            ElementTree.SubElement(element, tag, valueReference=str(i))
-
-
 def model_description(variables: list[dict], token: str, fmu: NativeFmu, version: str = "2.0") -> bytes:
     """modelDescription.xml of a native FMU for FMI ``version`` ("2.0" or "3.0"):
     co-simulation, and Model Exchange too where the FMU declares derivatives."""
@@ -168,7 +132,7 @@ def model_description(variables: list[dict], token: str, fmu: NativeFmu, version
         root.append(unit_definitions(units))
     _common_tail(root, fmu)
     (_fmi2_variables if version == "2.0" else _fmi3_variables)(root, variables, fmu.derivatives)
-    _structure(root, variables, fmu.derivatives, version)
+    write_model_structure(root, variables, fmu.derivatives, version)
     ElementTree.indent(root, space="  ")
     xml = ('<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(root, encoding="unicode") + "\n")
     if version == "2.0":

@@ -45,6 +45,7 @@ import warnings
 from pathlib import Path, PurePosixPath
 from xml.etree import ElementTree
 
+from .model_structure import write_log_categories, write_model_structure
 from .units import pretty_xml
 
 __all__ = [
@@ -171,27 +172,18 @@ def private_resource_name(name: str, prefix: str) -> str:
 
 
 def complete_model_structure(xml: bytes) -> bytes:
-    """Add ModelStructure/InitialUnknowns: outputs not 'exact' and calculated parameters.
+    """Rewrite ModelStructure (adding the InitialUnknowns) and LogCategories with the
+    project's one writer (:mod:`fmus.model_structure`).
 
     pythonfmu's builder (``pythonfmu/fmi2slave.py``, ``to_xml``) writes Outputs but
     never InitialUnknowns, which FMI 2.0 (section 2.2.8) requires for a co-simulation
     FMU; ``fmpy validate`` reports it.  No dependencies attribute means 'depends on all'.
     """
     root = ElementTree.fromstring(xml)
-    variables = root.find("ModelVariables").findall("ScalarVariable")
-    unknowns = [
-        index
-        for index, variable in enumerate(variables, start=1)
-        if (variable.get("causality") == "output" and variable.get("initial", "calculated") != "exact")
-        or variable.get("causality") == "calculatedParameter"
-    ]
-    structure = root.find("ModelStructure")
-    for old in structure.findall("InitialUnknowns"):
-        structure.remove(old)
-    if unknowns:
-        initial = ElementTree.SubElement(structure, "InitialUnknowns")
-        for index in unknowns:
-            ElementTree.SubElement(initial, "Unknown", index=str(index))
+    variables = [{"name": v.get("name"), "causality": v.get("causality", "local"), "initial": v.get("initial")}
+                 for v in root.find("ModelVariables").findall("ScalarVariable")]
+    write_log_categories(root)
+    write_model_structure(root, variables, {}, "2.0")
     return pretty_xml(root)
 
 

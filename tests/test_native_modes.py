@@ -309,7 +309,7 @@ def _typed_start(variable) -> object:
 
 
 def test_the_log_categories_of_the_binary_are_those_of_the_model_descriptions():
-    from fmus.native_description import LOG_CATEGORIES
+    from fmus.model_structure import LOG_CATEGORIES
 
     source = (COMMON_FOLDER / "instance.c").read_text()
     block = re.search(r"LOG_CATEGORIES\[\] = \{([^}]*)\}", source).group(1)
