@@ -14,13 +14,12 @@ or an early return is a failed step.
 from __future__ import annotations
 
 import ctypes
-import math
 import weakref
 from pathlib import Path
 
 import numpy as np
 
-from .fmu_slave import FmuError, FmuRefused, FmuSlave, extracted, parse_value, read_fmu_description
+from .fmu_slave import STATE_OPERATIONS, FmuError, FmuSlave, extracted, parse_value, read_fmu_description
 from .protocol import MasterError, SimulationTerminated, StepFailed
 
 __all__ = ["Fmu3Slave", "exchange_type", "is_fmi3"]
@@ -157,6 +156,10 @@ _STEPPING_METHODS = ("write_inputs", "do_step", "read_outputs", "read_connected"
 class Fmu3Slave(FmuSlave):
     """One instance of an FMI 3.0 co-simulation FMU (the FMI 2.0 slave's life cycle,
     checks and messages, with FMI 3.0's calls)."""
+
+    STATUS_NAMES = STATUS_NAMES
+    STATE_CALLS = dict(zip(STATE_OPERATIONS, ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState",
+                                              "fmi3SerializeFMUState", "fmi3DeserializeFMUState")))
 
     def __init__(self, path: Path, name: str, logging_on: bool = True) -> None:
         FMU3Slave = _tolerant_fmu3_class()
@@ -380,68 +383,6 @@ class Fmu3Slave(FmuSlave):
                 gets.append(("fmi3GetFloat64", "Float64", function, vrs, list(range(first, first + count))))
             gets += [entry(port) for port in others]
         return self._component, self._do_step, sets, gets, "fmi3"
-
-    def _call(self, what: str, action) -> None:
-        """As FmuSlave._call, with FMI 3.0's status names."""
-        from fmpy.fmi1 import FMICallException
-
-        self._require_usable(what)
-        try:
-            action()
-        except FMICallException as error:
-            self._fatal = self._fatal or error.status >= 4
-            status = STATUS_NAMES[error.status] if 0 <= error.status < len(STATUS_NAMES) else str(error.status)
-            raise FmuRefused(f"{self.name}: {what} returned {status}: {self._last_message()}") from None
-        except Exception as error:
-            raise FmuRefused(f"{self.name}: {what} failed: {error}") from None
-
-    def fail(self, what: str, status: int, time: float = math.nan) -> None:
-        self._fatal = self._fatal or status >= 4
-        name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"status {status}"
-        raise StepFailed(self.name, time, name, f"{what}: {self._last_message()}")
-
-    # -- FMU state --------------------------------------------------------------------------
-    def get_state(self):
-        self._require_usable("fmi3GetFMUState")
-        self._require_state_support()
-        try:
-            return self.fmu.getFMUState()
-        except Exception as error:
-            raise StepFailed(self.name, math.nan, "failure", f"fmi3GetFMUState: {error}") from None
-
-    def set_state(self, state) -> None:
-        self._require_usable("fmi3SetFMUState")
-        self._require_state_support()
-        try:
-            self.fmu.setFMUState(state)
-        except Exception as error:
-            raise StepFailed(self.name, math.nan, "failure", f"fmi3SetFMUState: {error}") from None
-
-    def free_state(self, state) -> None:
-        if self._fatal or self._freed:
-            return
-        try:
-            self.fmu.freeFMUState(state)
-        except Exception:
-            pass
-
-    def serialize_state(self, state) -> bytes:
-        self._require_usable("fmi3SerializeFMUState")
-        if not self.description.coSimulation.canSerializeFMUstate:
-            raise MasterError(f"{self.name}: {self.path.name} cannot serialize its FMU state")
-        try:
-            return bytes(self.fmu.serializeFMUState(state))
-        except Exception as error:
-            raise StepFailed(self.name, math.nan, "failure", f"fmi3SerializeFMUState: {error}") from None
-
-    def deserialize_state(self, data: bytes):
-        self._require_usable("fmi3DeserializeFMUState")
-        if not self.description.coSimulation.canSerializeFMUstate:
-            raise MasterError(f"{self.name}: {self.path.name} cannot serialize its FMU state")
-        try:
-            return self.fmu.deserializeFMUState(data)
-        except Exception as error:
-            raise StepFailed(self.name, math.nan, "failure", f"fmi3DeserializeFMUState: {error}") from None
 
     def terminate(self) -> None:
         self._terminated = True

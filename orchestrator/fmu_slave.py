@@ -183,12 +183,21 @@ class _Port:
         self.function = function
 
 
+#: What the FMU-state calls do, the keys of FmuSlave.STATE_CALLS.
+STATE_OPERATIONS = ("get", "set", "free", "serialize", "deserialize")
 #: The methods of the Python loop; a slave that has its own is not stepped in C.
 _STEPPING_METHODS = ("write_inputs", "do_step", "read_outputs", "read_connected")
 
 
 class FmuSlave:
     """One instance of an FMI 2.0 co-simulation FMU, extracted to a temporary folder."""
+
+    #: The status names of this FMI version, by value (messages name them).
+    STATUS_NAMES: tuple[str, ...] = STATUS_NAMES
+    #: The FMU-state calls of this FMI version by what the slave does (messages name
+    #: them; fmpy's method is the name without "fmiN"); the FMI 3.0 slave has its own.
+    STATE_CALLS: dict[str, str] = dict(zip(STATE_OPERATIONS, ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
+                                                              "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate")))
 
     def __init__(self, path: Path, name: str, logging_on: bool = True) -> None:
         from fmpy.fmi2 import FMU2Slave
@@ -401,7 +410,8 @@ class FmuSlave:
             action()
         except FMICallException as error:
             self._fatal = self._fatal or error.status >= 4
-            status = STATUS_NAMES[error.status] if 0 <= error.status < len(STATUS_NAMES) else str(error.status)
+            names = self.STATUS_NAMES
+            status = names[error.status] if 0 <= error.status < len(names) else str(error.status)
             raise FmuRefused(f"{self.name}: {what} returned {status}: {self._last_message(before)}") from None
         except Exception as error:  # fmpy's own words ("Failed to instantiate model"): the FMU's reason first
             reason = self._last_message(before, default="")
@@ -503,26 +513,28 @@ class FmuSlave:
         """Raise the StepFailed for a call that returned ``status`` (after fmi2Fatal the
         instance is never called again)."""
         self._fatal = self._fatal or status >= 4
-        name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"status {status}"
+        name = self.STATUS_NAMES[status] if 0 <= status < len(self.STATUS_NAMES) else f"status {status}"
         raise StepFailed(self.name, time, name, f"{what}: {self._last_message()}")
 
     # -- FMU state --------------------------------------------------------------------------
+    def _state_call(self, operation: str, *arguments):
+        """One FMU-state call of STATE_CALLS; a failure names the call."""
+        call = self.STATE_CALLS[operation]
+        try:
+            return getattr(self.fmu, call[4].lower() + call[5:])(*arguments)
+        except Exception as error:
+            raise StepFailed(self.name, math.nan, "failure", f"{call}: {error}") from None
+
     def get_state(self):
         """An FMU state handle (fmi2GetFMUstate); free it with free_state."""
-        self._require_usable("fmi2GetFMUstate")
+        self._require_usable(self.STATE_CALLS["get"])
         self._require_state_support()
-        try:
-            return self.fmu.getFMUstate()
-        except Exception as error:
-            raise StepFailed(self.name, math.nan, "failure", f"fmi2GetFMUstate: {error}") from None
+        return self._state_call("get")
 
     def set_state(self, state) -> None:
-        self._require_usable("fmi2SetFMUstate")
+        self._require_usable(self.STATE_CALLS["set"])
         self._require_state_support()
-        try:
-            self.fmu.setFMUstate(state)
-        except Exception as error:
-            raise StepFailed(self.name, math.nan, "failure", f"fmi2SetFMUstate: {error}") from None
+        self._state_call("set", state)
 
     def free_state(self, state) -> None:
         """Free a state handle; nothing for an instance that failed fatally or was freed
@@ -530,25 +542,24 @@ class FmuSlave:
         if self._fatal or self._freed:
             return
         try:
-            self.fmu.freeFMUstate(state)
-        except Exception:
+            self._state_call("free", state)
+        except StepFailed:
             pass
 
     def serialize_state(self, state) -> bytes:
-        self._require_usable("fmi2SerializeFMUstate")
-        if not self.description.coSimulation.canSerializeFMUstate:
-            raise MasterError(f"{self.name}: {self.path.name} cannot serialize its FMU state")
-        return bytes(self.fmu.serializeFMUstate(state))
+        self._require_usable(self.STATE_CALLS["serialize"])
+        self._require_serialization()
+        return bytes(self._state_call("serialize", state))
 
     def deserialize_state(self, data: bytes):
         """An FMU state handle from serialize_state's bytes (free it with free_state)."""
-        self._require_usable("fmi2DeSerializeFMUstate")
+        self._require_usable(self.STATE_CALLS["deserialize"])
+        self._require_serialization()
+        return self._state_call("deserialize", data)
+
+    def _require_serialization(self) -> None:
         if not self.description.coSimulation.canSerializeFMUstate:
             raise MasterError(f"{self.name}: {self.path.name} cannot serialize its FMU state")
-        try:
-            return self.fmu.deSerializeFMUstate(data)
-        except Exception as error:
-            raise StepFailed(self.name, math.nan, "failure", f"fmi2DeSerializeFMUstate: {error}") from None
 
     def _require_state_support(self) -> None:
         if not self.description.coSimulation.canGetAndSetFMUstate:
