@@ -25,6 +25,7 @@ from fmpy.util import read_csv
 
 from fmus.native_build import FMU_FOLDER, build_native_plant
 from fmus.native_controller import build_native_controller
+from orchestrator.tora.references import OPEN_LOOP_MODE, OPEN_LOOP_MODELS, OPEN_LOOP_SCENARIO, OPEN_LOOP_START
 from tests.helpers import c_compiler
 
 pytestmark = [pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs"),
@@ -81,12 +82,16 @@ def test_the_rebuilt_binary_checks_the_guid(rebuilt, tmp_path):
 
 def test_the_rebuilt_fmu_reproduces_its_reference_sets_to_the_last_bit(rebuilt):
     version, model, fmu = rebuilt
-    folders = sorted(p.parent for p in (FMU_FOLDER / model / "references").rglob(f"{model}_ref.csv"))
-    assert folders
-    for folder in folders[:2]:  # one scenario, both modes
+    root = FMU_FOLDER / model / "references"
+    folders = [root / "independent" / mode for mode in ("adaptive", "non_adaptive")]  # one scenario, both modes
+    if model in OPEN_LOOP_MODELS:
+        folders.append(root / OPEN_LOOP_SCENARIO / OPEN_LOOP_MODE)  # the plant's open-loop set too
+    for folder in folders:
         reference = read_csv(str(folder / f"{model}_ref.csv"))
         inputs = folder / f"{model}_in.csv"
         start = {"adaptive": False} if folder.name == "non_adaptive" and model == "SsgfptControllerNative" else {}
+        if folder.name == OPEN_LOOP_MODE:
+            start = {name: float(value) for name, value in OPEN_LOOP_START.items()}
         result = simulate_fmu(str(fmu), stop_time=float(reference["time"][-1]), output_interval=0.001,
                               input=read_csv(str(inputs)) if inputs.exists() else None, start_values=start,
                               output=list(reference.dtype.names[1:]))
