@@ -1,42 +1,36 @@
 /*
  * Every FMI 2.0 call in every reachable mode, each in a child process of its own
- * (so that a crash is a result, not a dead test run): for tests/test_native_modes.py.
+ * (so that a crash is a result, not a dead test run): for tests/test_native_modes.py;
+ * the command line and the loop are mode_host.h's.
  *
- *   mode_host_fmi2 LIBRARY GUID cs|me N_STATES [INPUT_VR ...]
- *   mode_host_fmi2 --calls
- *
- * For each call and mode prints "<call> <mode> <status> <log lines> <first log line>",
- * or "<call> <mode> crash <signal>" when the child died.  The mode is reached with
- * the standard's calls; error mode (co-simulation) by an fmi2DoStep with every Real
- * input NaN.  Every call gets valid arguments (no values: nvr = 0; FMU states of a
- * second instance), so only the mode decides whether it may succeed.
+ * The mode is reached with the standard's calls; error mode (co-simulation) by an
+ * fmi2DoStep with every Real input NaN.  Every call gets valid arguments (no values:
+ * nvr = 0; FMU states of a second instance), so only the mode decides whether it may
+ * succeed.
  */
 #define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
 #include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include "fmi2Functions.h"
 
-static int log_count;
-static char first_log[512];
+#define FMI_PREFIX "fmi2"
+#define TOKEN_NAME "GUID"
+typedef fmi2ValueReference HostValueReference;
+typedef fmi2Byte HostByte;
+#include "mode_host.h"
 
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status, fmi2String category,
                    fmi2String message, ...) {
+    char text[sizeof first_log];
     va_list args;
     (void)env;
     (void)instance;
     (void)status;
     (void)category;
-    if (log_count++ == 0) {
-        va_start(args, message);
-        vsnprintf(first_log, sizeof first_log, message, args);
-        va_end(args);
-    }
+    va_start(args, message);
+    vsnprintf(text, sizeof text, message, args);
+    va_end(args);
+    count_log(text);
 }
 
 static const char *const CALLS[] = {
@@ -50,34 +44,15 @@ static const char *const CALLS[] = {
     "GetIntegerStatus", "GetBooleanStatus", "GetStringStatus",
 };
 #define N_CALLS (sizeof CALLS / sizeof CALLS[0])
-static const char *const MODES_CS[] = {"instantiated", "initialization", "step", "terminated", "error"};
-static const char *const MODES_ME[] = {"instantiated", "initialization", "event", "continuous", "terminated"};
 
-static void *library;
-static const char *guid;
-static fmi2Type type;
-static size_t n_states, n_inputs;
-static fmi2ValueReference inputs[64];
 static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
 static fmi2FMUstate other_state;
-static fmi2Byte serialized[1 << 20];
-static size_t serialized_size;
 
-static void *symbol(const char *name) {
-    char full[128];
-    void *f;
-    snprintf(full, sizeof full, "fmi2%s", name);
-    f = dlsym(library, full);
-    if (f == NULL) {
-        fprintf(stderr, "no %s\n", full);
-        exit(2);
-    }
-    return f;
-}
 #define F(name) ((fmi2##name##TYPE *)symbol(#name))
 
 static fmi2Component instantiate(const char *name) {
-    fmi2Component c = F(Instantiate)(name, type, guid, "file:///tmp", &callbacks, fmi2False, fmi2True);
+    fmi2Type type = model_exchange ? fmi2ModelExchange : fmi2CoSimulation;
+    fmi2Component c = F(Instantiate)(name, type, token, "file:///tmp", &callbacks, fmi2False, fmi2True);
     if (c == NULL) {
         fprintf(stderr, "fmi2Instantiate failed: %s\n", first_log);
         exit(2);
@@ -85,7 +60,6 @@ static fmi2Component instantiate(const char *name) {
     return c;
 }
 
-/* An instance in the named mode (exit 2 where the path there fails). */
 static fmi2Component reach(const char *mode) {
     fmi2Component c = instantiate("probe");
     double nan[64];
@@ -165,57 +139,11 @@ static int call(fmi2Component c, const char *name) {
     exit(2);
 }
 
-int main(int argc, char **argv) {
-    const char *const *modes;
-    size_t i, m;
-    int k;
-    fmi2Component other;
-    if (argc == 2 && strcmp(argv[1], "--calls") == 0) {
-        for (i = 0; i < N_CALLS; i++) printf("%s\n", CALLS[i]);
-        return 0;
-    }
-    if (argc < 5) {
-        fprintf(stderr, "usage: mode_host_fmi2 LIBRARY GUID cs|me N_STATES [INPUT_VR ...]\n");
-        return 2;
-    }
-    library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (library == NULL) {
-        fprintf(stderr, "%s\n", dlerror());
-        return 2;
-    }
-    guid = argv[2];
-    type = strcmp(argv[3], "me") == 0 ? fmi2ModelExchange : fmi2CoSimulation;
-    modes = type == fmi2ModelExchange ? MODES_ME : MODES_CS;
-    n_states = (size_t)atoi(argv[4]);
-    for (k = 5; k < argc && n_inputs < 64; k++) inputs[n_inputs++] = (fmi2ValueReference)strtoul(argv[k], NULL, 10);
-    other = instantiate("other");
-    if (F(GetFMUstate)(other, &other_state) != fmi2OK ||
-        F(SerializedFMUstateSize)(other, other_state, &serialized_size) != fmi2OK ||
-        serialized_size > sizeof serialized ||
-        F(SerializeFMUstate)(other, other_state, serialized, serialized_size) != fmi2OK) {
-        fprintf(stderr, "the FMU state of a second instance: %s\n", first_log);
-        return 2;
-    }
-    for (i = 0; i < N_CALLS; i++)
-        for (m = 0; m < 5; m++) {
-            pid_t child;
-            int status;
-            fflush(stdout);
-            child = fork();
-            if (child == 0) {
-                fmi2Component c = reach(modes[m]);
-                int result;
-                log_count = 0;
-                first_log[0] = '\0';
-                result = call(c, CALLS[i]);
-                printf("%s %s %d %d %s\n", CALLS[i], modes[m], result, log_count, first_log);
-                fflush(stdout);
-                _exit(0);
-            }
-            if (waitpid(child, &status, 0) < 0 || WIFSIGNALED(status))
-                printf("%s %s crash %d\n", CALLS[i], modes[m], WIFSIGNALED(status) ? WTERMSIG(status) : -1);
-            else if (WEXITSTATUS(status) != 0)
-                printf("%s %s exit %d\n", CALLS[i], modes[m], WEXITSTATUS(status));
-        }
-    return 0;
+static int keep_state_of(fmi2Component other) {
+    return F(GetFMUstate)(other, &other_state) == fmi2OK &&
+           F(SerializedFMUstateSize)(other, other_state, &serialized_size) == fmi2OK &&
+           serialized_size <= sizeof serialized &&
+           F(SerializeFMUstate)(other, other_state, serialized, serialized_size) == fmi2OK;
 }
+
+int main(int argc, char **argv) { return run_host(argc, argv, CALLS, N_CALLS); }

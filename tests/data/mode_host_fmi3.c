@@ -1,33 +1,27 @@
 /*
  * Every FMI 3.0 call in every reachable mode, each in a child process of its own (a
- * crash is a result, not a dead test run): for tests/test_native_modes.py.
+ * crash is a result, not a dead test run): for tests/test_native_modes.py; the
+ * command line and the loop are mode_host.h's.
  *
- *   mode_host_fmi3 LIBRARY TOKEN cs|me N_STATES [INPUT_VR ...]
- *   mode_host_fmi3 --calls
- *
- * Prints "<call> <mode> <status> <log lines> <first log line>" per case, or
- * "<call> <mode> crash <signal>".  Error mode (co-simulation): an fmi3DoStep with
- * every Float64 input NaN.  Every call gets valid arguments (no values, FMU states of
- * a second instance), so only the mode decides whether it may succeed.
+ * Error mode (co-simulation): an fmi3DoStep with every Float64 input NaN.  Every call
+ * gets valid arguments (no values, FMU states of a second instance), so only the mode
+ * decides whether it may succeed.
  */
 #define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include "fmi3Functions.h"
 
-static int log_count;
-static char first_log[512];
+#define FMI_PREFIX "fmi3"
+#define TOKEN_NAME "TOKEN"
+typedef fmi3ValueReference HostValueReference;
+typedef fmi3Byte HostByte;
+#include "mode_host.h"
 
 static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message) {
     (void)env;
     (void)status;
     (void)category;
-    if (log_count++ == 0) snprintf(first_log, sizeof first_log, "%s", message);
+    count_log(message);
 }
 
 static const char *const CALLS[] = {
@@ -46,29 +40,9 @@ static const char *const CALLS[] = {
     "GetNumberOfContinuousStates", "EnterStepMode", "GetOutputDerivatives", "DoStep", "ActivateModelPartition",
 };
 #define N_CALLS (sizeof CALLS / sizeof CALLS[0])
-static const char *const MODES_CS[] = {"instantiated", "initialization", "step", "terminated", "error"};
-static const char *const MODES_ME[] = {"instantiated", "initialization", "event", "continuous", "terminated"};
 
-static void *library;
-static const char *token;
-static int model_exchange;
-static size_t n_states, n_inputs;
-static fmi3ValueReference inputs[64];
 static fmi3FMUState other_state;
-static fmi3Byte serialized[1 << 20];
-static size_t serialized_size;
 
-static void *symbol(const char *name) {
-    char full[128];
-    void *f;
-    snprintf(full, sizeof full, "fmi3%s", name);
-    f = dlsym(library, full);
-    if (f == NULL) {
-        fprintf(stderr, "no %s\n", full);
-        exit(2);
-    }
-    return f;
-}
 #define F(name) ((fmi3##name##TYPE *)symbol(#name))
 
 static fmi3Instance instantiate(const char *name) {
@@ -172,57 +146,11 @@ static int call(fmi3Instance c, const char *name) {
     exit(2);
 }
 
-int main(int argc, char **argv) {
-    const char *const *modes;
-    size_t i, m;
-    int k;
-    fmi3Instance other;
-    if (argc == 2 && strcmp(argv[1], "--calls") == 0) {
-        for (i = 0; i < N_CALLS; i++) printf("%s\n", CALLS[i]);
-        return 0;
-    }
-    if (argc < 5) {
-        fprintf(stderr, "usage: mode_host_fmi3 LIBRARY TOKEN cs|me N_STATES [INPUT_VR ...]\n");
-        return 2;
-    }
-    library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (library == NULL) {
-        fprintf(stderr, "%s\n", dlerror());
-        return 2;
-    }
-    token = argv[2];
-    model_exchange = strcmp(argv[3], "me") == 0;
-    modes = model_exchange ? MODES_ME : MODES_CS;
-    n_states = (size_t)atoi(argv[4]);
-    for (k = 5; k < argc && n_inputs < 64; k++) inputs[n_inputs++] = (fmi3ValueReference)strtoul(argv[k], NULL, 10);
-    other = instantiate("other");
-    if (F(GetFMUState)(other, &other_state) != fmi3OK ||
-        F(SerializedFMUStateSize)(other, other_state, &serialized_size) != fmi3OK ||
-        serialized_size > sizeof serialized ||
-        F(SerializeFMUState)(other, other_state, serialized, serialized_size) != fmi3OK) {
-        fprintf(stderr, "the FMU state of a second instance: %s\n", first_log);
-        return 2;
-    }
-    for (i = 0; i < N_CALLS; i++)
-        for (m = 0; m < 5; m++) {
-            pid_t child;
-            int status;
-            fflush(stdout);
-            child = fork();
-            if (child == 0) {
-                fmi3Instance c = reach(modes[m]);
-                int result;
-                log_count = 0;
-                first_log[0] = '\0';
-                result = call(c, CALLS[i]);
-                printf("%s %s %d %d %s\n", CALLS[i], modes[m], result, log_count, first_log);
-                fflush(stdout);
-                _exit(0);
-            }
-            if (waitpid(child, &status, 0) < 0 || WIFSIGNALED(status))
-                printf("%s %s crash %d\n", CALLS[i], modes[m], WIFSIGNALED(status) ? WTERMSIG(status) : -1);
-            else if (WEXITSTATUS(status) != 0)
-                printf("%s %s exit %d\n", CALLS[i], modes[m], WEXITSTATUS(status));
-        }
-    return 0;
+static int keep_state_of(fmi3Instance other) {
+    return F(GetFMUState)(other, &other_state) == fmi3OK &&
+           F(SerializedFMUStateSize)(other, other_state, &serialized_size) == fmi3OK &&
+           serialized_size <= sizeof serialized &&
+           F(SerializeFMUState)(other, other_state, serialized, serialized_size) == fmi3OK;
 }
+
+int main(int argc, char **argv) { return run_host(argc, argv, CALLS, N_CALLS); }
