@@ -140,9 +140,10 @@ _TOKENS = {"INS": "instantiated", "INI": "initialization", "STP": "step", "TRM":
 
 
 def glue_table(version: str) -> dict[str, tuple[set[str], set[str]]]:
-    """FMIn_CALLS of the version's glue, as STANDARD spells it (its mode macros expanded)."""
+    """FMIn_CALLS of the version's glue, as STANDARD spells it (its mode macros, and the
+    glue section's of model.h, expanded)."""
     file, macro = GLUE_FILES[version]
-    source = (COMMON_FOLDER / file).read_text()
+    source = (COMMON_FOLDER / "model.h").read_text() + (COMMON_FOLDER / file).read_text()
     composites = dict(re.findall(r"#define (ANY|GET|SET_CONTINUOUS|SET_DISCRETE) \(([^)]*)\)", source))
 
     def modes_of(token: str) -> set[str]:

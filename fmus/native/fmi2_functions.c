@@ -12,19 +12,8 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#define FMU_GLUE
 #include "model.h"
-
-#define INS IN_MODE(MODE_INSTANTIATED)
-#define INI IN_MODE(MODE_INITIALIZATION)
-#define STP IN_MODE(MODE_STEP)
-#define TRM IN_MODE(MODE_TERMINATED)
-#define ERR IN_MODE(MODE_ERROR)
-#define EVT IN_MODE(MODE_EVENT)
-#define CTS IN_MODE(MODE_CONTINUOUS)
-#define ANY (INS | INI | STP | TRM | ERR | EVT | CTS)
-#define NONE 0u /* e.g. fmi2CancelStep: fmi2DoStep never returns fmi2Pending */
-#define ME (1u << INTERFACE_MODEL_EXCHANGE)
-#define CS (1u << INTERFACE_COSIMULATION)
 
 /* X(call, modes it is allowed in, interfaces it belongs to).  The error mode (after fmi2Error) allows what the
  * standard keeps for it: reading values for debugging, restoring a stored FMU state,
@@ -72,29 +61,10 @@
     X(GetBooleanStatus, STP | TRM, CS)                                  \
     X(GetStringStatus, STP | TRM, CS)                                   
 
-#define AS_CALL(name, modes, interfaces) CALL_##name,
-#define AS_MODES(name, modes, interfaces) modes,
-#define AS_INTERFACES(name, modes, interfaces) interfaces,
-enum { FMI2_CALLS(AS_CALL) N_CALLS };
-static const unsigned ALLOWED[N_CALLS] = {FMI2_CALLS(AS_MODES)};
-static const unsigned char INTERFACES[N_CALLS] = {FMI2_CALLS(AS_INTERFACES)};
+CALL_TABLE(FMI2_CALLS);
 
-/* The first lines of every function with an instance: a live instance, in a mode
- * the table allows. */
-#define BEGIN(name)                                                                  \
-    Instance *inst = instance_checked(c);                                            \
-    if (inst == NULL) return fmi2Error;                                              \
-    if (!(INTERFACES[CALL_##name] & (1u << inst->interface)))                       \
-        return (fmi2Status)wrong_interface(inst, "fmi2" #name);                      \
-    if (!(ALLOWED[CALL_##name] & IN_MODE(inst->state->mode)))                        \
-    return (fmi2Status)fail_in_mode(inst, "fmi2" #name)
-
-static Status wrong_interface(Instance *inst, const char *function) {
-    char text[256];
-    snprintf(text, sizeof text, "%s must not be called in a %s instance", function,
-             inst->interface == INTERFACE_MODEL_EXCHANGE ? "Model Exchange" : "co-simulation");
-    return fmu_fail(inst, text);
-}
+/* Every function with an instance starts with BEGIN: model.h's BEGIN_CALL checks the table. */
+#define BEGIN(name) BEGIN_CALL(fmi2, c, name)
 
 /* The logger gets a printf format: double every '%' of the ready-made message. */
 static void fmi2_sink(const Instance *inst, Status status, const char *category, const char *message) {
@@ -169,22 +139,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     return fmi2OK;
 }
 
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    BEGIN(ExitInitializationMode);
-    return (fmi2Status)exit_initialization(inst);
-}
-
-fmi2Status fmi2Terminate(fmi2Component c) {
-    BEGIN(Terminate);
-    inst->state->mode = MODE_TERMINATED;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Reset(fmi2Component c) {
-    BEGIN(Reset);
-    instance_reset(inst);
-    return fmi2OK;
-}
+MODE_CALLS(fmi2, fmi2Component, c)
 
 /* ---------------------------------------------------------------------------------
  * Getting and setting values
@@ -244,38 +199,8 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 /* ---------------------------------------------------------------------------------
  * FMU states
  * ------------------------------------------------------------------------------ */
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    BEGIN(GetFMUstate);
-    return (fmi2Status)state_get(inst, FMUstate, "fmi2GetFMUstate");
-}
-
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    BEGIN(SetFMUstate);
-    return (fmi2Status)state_set(inst, FMUstate, "fmi2SetFMUstate");
-}
-
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    BEGIN(FreeFMUstate);
-    return (fmi2Status)state_free(inst, FMUstate, "fmi2FreeFMUstate");
-}
-
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
-    BEGIN(SerializedFMUstateSize);
-    return (fmi2Status)state_serialized_size(inst, FMUstate, size, "fmi2SerializedFMUstateSize");
-}
-
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
-    BEGIN(SerializeFMUstate);
-    return (fmi2Status)state_serialize(inst, FMUstate, (unsigned char *)serializedState, size,
-                                       "fmi2SerializeFMUstate");
-}
-
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
-                                   fmi2FMUstate *FMUstate) {
-    BEGIN(DeSerializeFMUstate);
-    return (fmi2Status)state_deserialize(inst, (const unsigned char *)serializedState, size, FMUstate,
-                                         "fmi2DeSerializeFMUstate");
-}
+FMU_STATE_CALLS(fmi2, fmi2Component, c, fmi2FMUstate, GetFMUstate, SetFMUstate, FreeFMUstate, SerializedFMUstateSize,
+                SerializeFMUstate, DeSerializeFMUstate)
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
@@ -292,81 +217,18 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 /* ---------------------------------------------------------------------------------
  * Model Exchange (a model with continuous states; no event indicators, no events)
  * ------------------------------------------------------------------------------ */
-static Status wrong_count(Instance *inst, const char *function, size_t given) {
-    char text[256];
-    snprintf(text, sizeof text, "%s: %u values given, %s has %u continuous states", function, (unsigned)given,
-             MODEL.identifier, (unsigned)MODEL.n_states);
-    return fmu_fail(inst, text);
-}
-
-fmi2Status fmi2EnterEventMode(fmi2Component c) {
-    BEGIN(EnterEventMode);
-    inst->state->mode = MODE_EVENT;
-    return fmi2OK;
-}
+MODEL_EXCHANGE_CALLS(fmi2, fmi2Component, c, fmi2Real)
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
     BEGIN(NewDiscreteStates);
-    if (eventInfo == NULL) return (fmi2Status)fmu_fail(inst, "fmi2NewDiscreteStates: NULL argument");
+    if (eventInfo == NULL) return (fmi2Status)null_argument(inst, "fmi2NewDiscreteStates");
     memset(eventInfo, 0, sizeof *eventInfo); /* no events, no time events, nothing changed */
     return fmi2OK;
 }
 
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
-    BEGIN(EnterContinuousTimeMode);
-    inst->state->mode = MODE_CONTINUOUS;
-    return fmi2OK;
-}
-
-fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
-                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
-    BEGIN(CompletedIntegratorStep);
-    (void)noSetFMUStatePriorToCurrentPoint;
-    if (enterEventMode == NULL || terminateSimulation == NULL)
-        return (fmi2Status)fmu_fail(inst, "fmi2CompletedIntegratorStep: NULL argument");
-    *enterEventMode = fmi2False;
-    *terminateSimulation = fmi2False;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
-    BEGIN(SetTime);
-    inst->state->time = time;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
-    BEGIN(SetContinuousStates);
-    if (nx != MODEL.n_states) return (fmi2Status)wrong_count(inst, "fmi2SetContinuousStates", nx);
-    return (fmi2Status)set_states(inst, x, "fmi2SetContinuousStates");
-}
-
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
     BEGIN(GetDerivatives);
-    if (nx != MODEL.n_states) return (fmi2Status)wrong_count(inst, "fmi2GetDerivatives", nx);
-    return (fmi2Status)get_derivatives(inst, derivatives, "fmi2GetDerivatives");
-}
-
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
-    BEGIN(GetEventIndicators);
-    (void)eventIndicators;
-    if (ni != 0) return (fmi2Status)fmu_fail(inst, "fmi2GetEventIndicators: the model has no event indicators");
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    BEGIN(GetContinuousStates);
-    if (nx != MODEL.n_states) return (fmi2Status)wrong_count(inst, "fmi2GetContinuousStates", nx);
-    return (fmi2Status)get_states(inst, x, "fmi2GetContinuousStates");
-}
-
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
-    size_t i;
-    BEGIN(GetNominalsOfContinuousStates);
-    if (nx != MODEL.n_states) return (fmi2Status)wrong_count(inst, "fmi2GetNominalsOfContinuousStates", nx);
-    if (nx > 0 && x_nominal == NULL) return (fmi2Status)fmu_fail(inst, "fmi2GetNominalsOfContinuousStates: NULL argument");
-    for (i = 0; i < nx; i++) x_nominal[i] = MODEL.nominals[i];
-    return fmi2OK;
+    return (fmi2Status)get_derivatives(inst, derivatives, nx, "fmi2GetDerivatives");
 }
 
 /* ---------------------------------------------------------------------------------

@@ -13,22 +13,12 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
+#define FMU_GLUE
 #include "model.h"
 
-#define INS IN_MODE(MODE_INSTANTIATED)
-#define INI IN_MODE(MODE_INITIALIZATION)
-#define STP IN_MODE(MODE_STEP)
-#define TRM IN_MODE(MODE_TERMINATED)
-#define ERR IN_MODE(MODE_ERROR)
-#define EVT IN_MODE(MODE_EVENT)
-#define CTS IN_MODE(MODE_CONTINUOUS)
-#define ANY (INS | INI | STP | TRM | ERR | EVT | CTS)
-#define NONE 0u
 #define GET (INS | INI | EVT | CTS | STP | TRM | ERR)
 #define SET_CONTINUOUS (INS | INI | EVT | CTS | STP)
 #define SET_DISCRETE (INS | INI | EVT | STP)
-#define ME (1u << INTERFACE_MODEL_EXCHANGE)
-#define CS (1u << INTERFACE_COSIMULATION)
 
 /* X(call, modes it is allowed in, interfaces it belongs to).  The error mode (after
  * fmi3Error) allows what FMI 3.0 section 2.2.3 keeps for it: reading values (for
@@ -106,29 +96,10 @@
     X(DoStep, STP, CS)                                                     \
     X(ActivateModelPartition, NONE, ME | CS)
 
-#define AS_CALL(name, modes, interfaces) CALL_##name,
-#define AS_MODES(name, modes, interfaces) modes,
-#define AS_INTERFACES(name, modes, interfaces) interfaces,
-enum { FMI3_CALLS(AS_CALL) N_CALLS };
-static const unsigned ALLOWED[N_CALLS] = {FMI3_CALLS(AS_MODES)};
-static const unsigned char INTERFACES[N_CALLS] = {FMI3_CALLS(AS_INTERFACES)};
+CALL_TABLE(FMI3_CALLS);
 
-static Status wrong_interface(Instance *inst, const char *function) {
-    char text[256];
-    snprintf(text, sizeof text, "%s must not be called in a %s instance", function,
-             inst->interface == INTERFACE_MODEL_EXCHANGE ? "Model Exchange" : "co-simulation");
-    return fmu_fail(inst, text);
-}
-
-/* The first lines of every function with an instance: a live instance of the right
- * interface, in a mode the table allows. */
-#define BEGIN(name)                                                    \
-    Instance *inst = instance_checked(instance);                       \
-    if (inst == NULL) return fmi3Error;                                \
-    if (!(INTERFACES[CALL_##name] & (1u << inst->interface)))          \
-        return (fmi3Status)wrong_interface(inst, "fmi3" #name);        \
-    if (!(ALLOWED[CALL_##name] & IN_MODE(inst->state->mode)))          \
-    return (fmi3Status)fail_in_mode(inst, "fmi3" #name)
+/* Every function with an instance starts with BEGIN: model.h's BEGIN_CALL checks the table. */
+#define BEGIN(name) BEGIN_CALL(fmi3, instance, name)
 
 static void fmi3_sink(const Instance *inst, Status status, const char *category, const char *message) {
     fmi3LogMessageCallback logger = (fmi3LogMessageCallback)inst->host_logger;
@@ -232,28 +203,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     return fmi3OK;
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-    BEGIN(ExitInitializationMode);
-    return (fmi3Status)exit_initialization(inst);
-}
-
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
-    BEGIN(EnterEventMode);
-    inst->state->mode = MODE_EVENT;
-    return fmi3OK;
-}
-
-fmi3Status fmi3Terminate(fmi3Instance instance) {
-    BEGIN(Terminate);
-    inst->state->mode = MODE_TERMINATED;
-    return fmi3OK;
-}
-
-fmi3Status fmi3Reset(fmi3Instance instance) {
-    BEGIN(Reset);
-    instance_reset(inst);
-    return fmi3OK;
-}
+MODE_CALLS(fmi3, fmi3Instance, instance)
 
 /* -- values: Float64, Int32, Boolean; no variable of the other types ----------- */
 static Status value_count(Instance *inst, size_t nvr, size_t nValues, const char *function) {
@@ -387,37 +337,8 @@ fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
 /* ---------------------------------------------------------------------------------
  * FMU states
  * ------------------------------------------------------------------------------ */
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    BEGIN(GetFMUState);
-    return (fmi3Status)state_get(inst, FMUState, "fmi3GetFMUState");
-}
-
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    BEGIN(SetFMUState);
-    return (fmi3Status)state_set(inst, FMUState, "fmi3SetFMUState");
-}
-
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    BEGIN(FreeFMUState);
-    return (fmi3Status)state_free(inst, FMUState, "fmi3FreeFMUState");
-}
-
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
-    BEGIN(SerializedFMUStateSize);
-    return (fmi3Status)state_serialized_size(inst, FMUState, size, "fmi3SerializedFMUStateSize");
-}
-
-fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
-                                 size_t size) {
-    BEGIN(SerializeFMUState);
-    return (fmi3Status)state_serialize(inst, FMUState, serializedState, size, "fmi3SerializeFMUState");
-}
-
-fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
-                                   fmi3FMUState *FMUState) {
-    BEGIN(DeserializeFMUState);
-    return (fmi3Status)state_deserialize(inst, serializedState, size, FMUState, "fmi3DeserializeFMUState");
-}
+FMU_STATE_CALLS(fmi3, fmi3Instance, instance, fmi3FMUState, GetFMUState, SetFMUState, FreeFMUState,
+                SerializedFMUStateSize, SerializeFMUState, DeserializeFMUState)
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
                                         const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
@@ -467,18 +388,7 @@ UNOFFERED(ActivateModelPartition, P(fmi3ValueReference clockReference, fmi3Float
 /* ---------------------------------------------------------------------------------
  * Model Exchange (a model with continuous states; no event indicators, no events)
  * ------------------------------------------------------------------------------ */
-static Status wrong_count(Instance *inst, const char *function, size_t given) {
-    char text[256];
-    snprintf(text, sizeof text, "%s: %u values given, %s has %u continuous states", function, (unsigned)given,
-             MODEL.identifier, (unsigned)MODEL.n_states);
-    return fmu_fail(inst, text);
-}
-
-static Status null_argument(Instance *inst, const char *function) {
-    char text[256];
-    snprintf(text, sizeof text, "%s: NULL argument", function);
-    return fmu_fail(inst, text);
-}
+MODEL_EXCHANGE_CALLS(fmi3, fmi3Instance, instance, fmi3Float64)
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
                                     fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
@@ -494,63 +404,13 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
     return fmi3OK;
 }
 
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
-    BEGIN(EnterContinuousTimeMode);
-    inst->state->mode = MODE_CONTINUOUS;
-    return fmi3OK;
-}
-
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
-    BEGIN(CompletedIntegratorStep);
-    (void)noSetFMUStatePriorToCurrentPoint;
-    if (enterEventMode == NULL || terminateSimulation == NULL)
-        return (fmi3Status)null_argument(inst, "fmi3CompletedIntegratorStep");
-    *enterEventMode = *terminateSimulation = false;
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
-    BEGIN(SetTime);
-    inst->state->time = time;
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 x[], size_t nx) {
-    BEGIN(SetContinuousStates);
-    if (nx != MODEL.n_states) return (fmi3Status)wrong_count(inst, "fmi3SetContinuousStates", nx);
-    return (fmi3Status)set_states(inst, x, "fmi3SetContinuousStates");
-}
-
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[], size_t nx) {
     Status status;
     BEGIN(GetContinuousStateDerivatives);
-    if (nx != MODEL.n_states) return (fmi3Status)wrong_count(inst, "fmi3GetContinuousStateDerivatives", nx);
-    status = before_get(inst);
+    /* Initialization mode: the derivatives at the start (a wrong count: get_derivatives says so). */
+    status = nx == MODEL.n_states ? before_get(inst) : STATUS_OK;
     if (status != STATUS_OK) return (fmi3Status)status;
-    return (fmi3Status)get_derivatives(inst, derivatives, "fmi3GetContinuousStateDerivatives");
-}
-
-fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t ni) {
-    BEGIN(GetEventIndicators);
-    (void)eventIndicators;
-    if (ni != 0) return (fmi3Status)fmu_fail(inst, "fmi3GetEventIndicators: the model has no event indicators");
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t nx) {
-    BEGIN(GetContinuousStates);
-    if (nx != MODEL.n_states) return (fmi3Status)wrong_count(inst, "fmi3GetContinuousStates", nx);
-    return (fmi3Status)get_states(inst, x, "fmi3GetContinuousStates");
-}
-
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nx) {
-    size_t i;
-    BEGIN(GetNominalsOfContinuousStates);
-    if (nx != MODEL.n_states) return (fmi3Status)wrong_count(inst, "fmi3GetNominalsOfContinuousStates", nx);
-    if (nx > 0 && nominals == NULL) return (fmi3Status)null_argument(inst, "fmi3GetNominalsOfContinuousStates");
-    for (i = 0; i < nx; i++) nominals[i] = MODEL.nominals[i];
-    return fmi3OK;
+    return (fmi3Status)get_derivatives(inst, derivatives, nx, "fmi3GetContinuousStateDerivatives");
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {

@@ -39,6 +39,19 @@ Status fmu_fail(Instance *inst, const char *message) {
 
 void fmu_warn(Instance *inst, const char *message) { log_line(inst, STATUS_WARNING, "logStatusWarning", message); }
 
+Status fail_in_interface(Instance *inst, const char *function) {
+    char text[256];
+    snprintf(text, sizeof text, "%s must not be called in a %s instance", function,
+             inst->interface == INTERFACE_MODEL_EXCHANGE ? "Model Exchange" : "co-simulation");
+    return fmu_fail(inst, text);
+}
+
+Status null_argument(Instance *inst, const char *function) {
+    char text[256];
+    snprintf(text, sizeof text, "%s: NULL argument", function);
+    return fmu_fail(inst, text);
+}
+
 Status fail_in_mode(Instance *inst, const char *function) {
     char text[256];
     unsigned mode = inst->state->mode;
@@ -150,7 +163,7 @@ Status before_get(Instance *inst) {
         double x[64];
         size_t i;
         for (i = 0; i < MODEL.n_states && i < 64; i++) x[i] = fmu_values(inst)[MODEL.states[i]];
-        return set_states(inst, x, "getting values");
+        return set_states(inst, x, MODEL.n_states, "getting values");
     }
     return STATUS_OK;
 }
@@ -214,18 +227,25 @@ static Status model_failed(Instance *inst, const char *function, const char *why
     return fmu_fail(inst, text);
 }
 
-static Status null_argument(Instance *inst, const char *function);
+static Status wrong_count(Instance *inst, const char *function, size_t given) {
+    char text[256];
+    snprintf(text, sizeof text, "%s: %u values given, %s has %u continuous states", function, (unsigned)given,
+             MODEL.identifier, (unsigned)MODEL.n_states);
+    return fmu_fail(inst, text);
+}
 
-Status set_states(Instance *inst, const double *x, const char *function) {
+Status set_states(Instance *inst, const double *x, size_t nx, const char *function) {
     const char *why;
+    if (nx != MODEL.n_states) return wrong_count(inst, function, nx);
     if (MODEL.n_states > 0 && x == NULL) return null_argument(inst, function);
     why = MODEL.set_states ? MODEL.set_states(inst, x) : NULL;
     return why ? model_failed(inst, function, why) : STATUS_OK;
 }
 
-Status get_states(Instance *inst, double *x, const char *function) {
+Status get_states(Instance *inst, double *x, size_t nx, const char *function) {
     size_t i;
     Status status;
+    if (nx != MODEL.n_states) return wrong_count(inst, function, nx);
     if (MODEL.n_states > 0 && x == NULL) return null_argument(inst, function);
     status = before_get(inst);
     if (status != STATUS_OK) return status;
@@ -233,11 +253,27 @@ Status get_states(Instance *inst, double *x, const char *function) {
     return STATUS_OK;
 }
 
-Status get_derivatives(Instance *inst, double *dx, const char *function) {
+Status get_derivatives(Instance *inst, double *dx, size_t nx, const char *function) {
     const char *why;
+    if (nx != MODEL.n_states) return wrong_count(inst, function, nx);
     if (MODEL.n_states > 0 && dx == NULL) return null_argument(inst, function);
     why = MODEL.get_derivatives ? MODEL.get_derivatives(inst, dx) : NULL;
     return why ? model_failed(inst, function, why) : STATUS_OK;
+}
+
+Status get_nominals(Instance *inst, double *nominals, size_t nx, const char *function) {
+    size_t i;
+    if (nx != MODEL.n_states) return wrong_count(inst, function, nx);
+    if (nx > 0 && nominals == NULL) return null_argument(inst, function);
+    for (i = 0; i < nx; i++) nominals[i] = MODEL.nominals[i];
+    return STATUS_OK;
+}
+
+Status get_event_indicators(Instance *inst, size_t ni, const char *function) {
+    char text[256];
+    if (ni == 0) return STATUS_OK;
+    snprintf(text, sizeof text, "%s: the model has no event indicators", function);
+    return fmu_fail(inst, text);
 }
 
 /* ---------------------------------------------------------------------------------
@@ -256,12 +292,6 @@ int valid_state(const void *state) {
 static Status not_a_state(Instance *inst, const char *function) {
     char text[256];
     snprintf(text, sizeof text, "%s: not an FMU state of %s", function, MODEL.identifier);
-    return fmu_fail(inst, text);
-}
-
-static Status null_argument(Instance *inst, const char *function) {
-    char text[256];
-    snprintf(text, sizeof text, "%s: NULL argument", function);
     return fmu_fail(inst, text);
 }
 

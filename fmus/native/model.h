@@ -178,6 +178,10 @@ Status fmu_fail(Instance *inst, const char *message);
 void fmu_warn(Instance *inst, const char *message);
 /* "<function> must not be called in <mode>": the one line of a forbidden call. */
 Status fail_in_mode(Instance *inst, const char *function);
+/* "<function> must not be called in a <interface> instance". */
+Status fail_in_interface(Instance *inst, const char *function);
+/* "<function>: NULL argument". */
+Status null_argument(Instance *inst, const char *function);
 
 /* A new instance in instantiated mode (NULL, after a log line through probe). */
 Instance *instance_new(Instance *probe, Interface interface);
@@ -202,10 +206,13 @@ Status exit_initialization(Instance *inst);
 /* One communication step on the grid; an error puts the instance in error mode. */
 Status do_step(Instance *inst, double time, double step);
 
-/* Model Exchange: the continuous states and their derivatives (n = MODEL.n_states). */
-Status set_states(Instance *inst, const double *x, const char *function);
-Status get_states(Instance *inst, double *x, const char *function);
-Status get_derivatives(Instance *inst, double *dx, const char *function);
+/* Model Exchange: the continuous states, their derivatives and nominals (nx, the
+ * count the host gives, must be MODEL.n_states); no event indicators (ni must be 0). */
+Status set_states(Instance *inst, const double *x, size_t nx, const char *function);
+Status get_states(Instance *inst, double *x, size_t nx, const char *function);
+Status get_derivatives(Instance *inst, double *dx, size_t nx, const char *function);
+Status get_nominals(Instance *inst, double *nominals, size_t nx, const char *function);
+Status get_event_indicators(Instance *inst, size_t ni, const char *function);
 
 /* FMU states: heap copies of the state block; serialized as a header and its bytes. */
 size_t state_size(void);
@@ -217,5 +224,134 @@ Status state_serialized_size(Instance *inst, const void *state, size_t *size, co
 Status state_serialize(Instance *inst, const void *state, unsigned char *bytes, size_t size, const char *function);
 Status state_deserialize(Instance *inst, const unsigned char *bytes, size_t size, void **state,
                          const char *function);
+
+/* -- for the glue files (they define FMU_GLUE first) ------------------------------- */
+#ifdef FMU_GLUE
+/* The modes and interfaces of the glue's table of calls. */
+#define INS IN_MODE(MODE_INSTANTIATED)
+#define INI IN_MODE(MODE_INITIALIZATION)
+#define STP IN_MODE(MODE_STEP)
+#define TRM IN_MODE(MODE_TERMINATED)
+#define ERR IN_MODE(MODE_ERROR)
+#define EVT IN_MODE(MODE_EVENT)
+#define CTS IN_MODE(MODE_CONTINUOUS)
+#define ANY (INS | INI | STP | TRM | ERR | EVT | CTS)
+#define NONE 0u /* a call these FMUs do not offer */
+#define ME (1u << INTERFACE_MODEL_EXCHANGE)
+#define CS (1u << INTERFACE_COSIMULATION)
+
+/* The table of a glue file, rows X(call, modes it is allowed in, interfaces it
+ * belongs to): CALL_<call>, ALLOWED[] and INTERFACES[]. */
+#define AS_CALL(name, modes, interfaces) CALL_##name,
+#define AS_MODES(name, modes, interfaces) modes,
+#define AS_INTERFACES(name, modes, interfaces) interfaces,
+#define CALL_TABLE(CALLS)                                                \
+    enum { CALLS(AS_CALL) N_CALLS };                                     \
+    static const unsigned ALLOWED[N_CALLS] = {CALLS(AS_MODES)};          \
+    static const unsigned char INTERFACES[N_CALLS] = {CALLS(AS_INTERFACES)}
+
+/* The first lines of every glue function with an instance (parameter ARG): a live
+ * instance of the right interface, in a mode the table allows; the glue defines
+ * BEGIN(name) as BEGIN_CALL(its prefix, its parameter, name). */
+#define BEGIN_CALL(V, ARG, name)                                         \
+    Instance *inst = instance_checked(ARG);                              \
+    if (inst == NULL) return V##Error;                                   \
+    if (!(INTERFACES[CALL_##name] & (1u << inst->interface)))            \
+        return (V##Status)fail_in_interface(inst, #V #name);             \
+    if (!(ALLOWED[CALL_##name] & IN_MODE(inst->state->mode)))            \
+    return (V##Status)fail_in_mode(inst, #V #name)
+
+/* The six FMU-state calls, which FMI 2.0 and 3.0 name and type differently but define
+ * alike: the glue's BEGIN (its mode table), then the core's state_* above.  V is the
+ * prefix (fmi2, fmi3), COMPONENT ARG the instance parameter BEGIN reads, FMU_STATE
+ * the state type; then the six call names after the prefix, in the standard's order. */
+#define FMU_STATE_CALLS(V, COMPONENT, ARG, FMU_STATE, GET, SET, FREE, SIZE, SERIALIZE, DESERIALIZE)          \
+    V##Status V##GET(COMPONENT ARG, FMU_STATE *state) {                                                      \
+        BEGIN(GET);                                                                                          \
+        return (V##Status)state_get(inst, state, #V #GET);                                                   \
+    }                                                                                                        \
+    V##Status V##SET(COMPONENT ARG, FMU_STATE state) {                                                       \
+        BEGIN(SET);                                                                                          \
+        return (V##Status)state_set(inst, state, #V #SET);                                                   \
+    }                                                                                                        \
+    V##Status V##FREE(COMPONENT ARG, FMU_STATE *state) {                                                     \
+        BEGIN(FREE);                                                                                         \
+        return (V##Status)state_free(inst, state, #V #FREE);                                                 \
+    }                                                                                                        \
+    V##Status V##SIZE(COMPONENT ARG, FMU_STATE state, size_t *size) {                                        \
+        BEGIN(SIZE);                                                                                         \
+        return (V##Status)state_serialized_size(inst, state, size, #V #SIZE);                                \
+    }                                                                                                        \
+    V##Status V##SERIALIZE(COMPONENT ARG, FMU_STATE state, V##Byte bytes[], size_t size) {                   \
+        BEGIN(SERIALIZE);                                                                                    \
+        return (V##Status)state_serialize(inst, state, (unsigned char *)bytes, size, #V #SERIALIZE);         \
+    }                                                                                                        \
+    V##Status V##DESERIALIZE(COMPONENT ARG, const V##Byte bytes[], size_t size, FMU_STATE *state) {          \
+        BEGIN(DESERIALIZE);                                                                                  \
+        return (V##Status)state_deserialize(inst, (const unsigned char *)bytes, size, state, #V #DESERIALIZE); \
+    }
+
+/* The calls that only change the mode, alike in both versions. */
+#define MODE_CALLS(V, COMPONENT, ARG)                                                                         \
+    V##Status V##ExitInitializationMode(COMPONENT ARG) {                                                     \
+        BEGIN(ExitInitializationMode);                                                                       \
+        return (V##Status)exit_initialization(inst);                                                         \
+    }                                                                                                        \
+    V##Status V##EnterEventMode(COMPONENT ARG) {                                                             \
+        BEGIN(EnterEventMode);                                                                               \
+        inst->state->mode = MODE_EVENT;                                                                      \
+        return V##OK;                                                                                        \
+    }                                                                                                        \
+    V##Status V##EnterContinuousTimeMode(COMPONENT ARG) {                                                    \
+        BEGIN(EnterContinuousTimeMode);                                                                      \
+        inst->state->mode = MODE_CONTINUOUS;                                                                 \
+        return V##OK;                                                                                        \
+    }                                                                                                        \
+    V##Status V##Terminate(COMPONENT ARG) {                                                                  \
+        BEGIN(Terminate);                                                                                    \
+        inst->state->mode = MODE_TERMINATED;                                                                 \
+        return V##OK;                                                                                        \
+    }                                                                                                        \
+    V##Status V##Reset(COMPONENT ARG) {                                                                      \
+        BEGIN(Reset);                                                                                        \
+        instance_reset(inst);                                                                                \
+        return V##OK;                                                                                        \
+    }
+
+/* The Model Exchange calls alike in both versions (REAL: the version's double): the
+ * core's continuous states, nominals, no event indicators, nothing to do after a step. */
+#define MODEL_EXCHANGE_CALLS(V, COMPONENT, ARG, REAL)                                                         \
+    V##Status V##CompletedIntegratorStep(COMPONENT ARG, V##Boolean noSetFMUStatePriorToCurrentPoint,         \
+                                         V##Boolean *enterEventMode, V##Boolean *terminateSimulation) {     \
+        BEGIN(CompletedIntegratorStep);                                                                      \
+        (void)noSetFMUStatePriorToCurrentPoint;                                                              \
+        if (enterEventMode == NULL || terminateSimulation == NULL)                                           \
+            return (V##Status)null_argument(inst, #V "CompletedIntegratorStep");                             \
+        *enterEventMode = *terminateSimulation = V##False;                                                   \
+        return V##OK;                                                                                        \
+    }                                                                                                        \
+    V##Status V##SetTime(COMPONENT ARG, REAL time) {                                                         \
+        BEGIN(SetTime);                                                                                      \
+        inst->state->time = time;                                                                            \
+        return V##OK;                                                                                        \
+    }                                                                                                        \
+    V##Status V##SetContinuousStates(COMPONENT ARG, const REAL x[], size_t nx) {                             \
+        BEGIN(SetContinuousStates);                                                                          \
+        return (V##Status)set_states(inst, x, nx, #V "SetContinuousStates");                                 \
+    }                                                                                                        \
+    V##Status V##GetEventIndicators(COMPONENT ARG, REAL eventIndicators[], size_t ni) {                      \
+        BEGIN(GetEventIndicators);                                                                           \
+        (void)eventIndicators;                                                                               \
+        return (V##Status)get_event_indicators(inst, ni, #V "GetEventIndicators");                           \
+    }                                                                                                        \
+    V##Status V##GetContinuousStates(COMPONENT ARG, REAL x[], size_t nx) {                                   \
+        BEGIN(GetContinuousStates);                                                                          \
+        return (V##Status)get_states(inst, x, nx, #V "GetContinuousStates");                                 \
+    }                                                                                                        \
+    V##Status V##GetNominalsOfContinuousStates(COMPONENT ARG, REAL nominals[], size_t nx) {                  \
+        BEGIN(GetNominalsOfContinuousStates);                                                                \
+        return (V##Status)get_nominals(inst, nominals, nx, #V "GetNominalsOfContinuousStates");              \
+    }
+#endif
 
 #endif
