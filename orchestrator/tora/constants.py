@@ -23,7 +23,7 @@ __all__ = [
     "UNITS",
 ]
 
-#: Where ``tora-cosim build`` writes: a folder of its own, not setuptools' ``out/``.
+#: Where ``tora-cosim build`` writes: a folder of its own, not setuptools' ``build/``.
 DEFAULT_BUILD_DIR = Path("out")
 SYSTEM_FILE = "ToraClosedLoop.ssp"
 #: The paper's control cycle (1 ms) and six rotations of the (2, 2, 1) s slots.
