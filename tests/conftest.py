@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.fmpy_cli import read_result, run_program
+
 #: Fixtures whose use makes a test an integration test (they build real FMUs).
 BUILDING_FIXTURES = {"built", "system_file"}
 #: Test modules that build FMUs of their own (helpers.pythonfmu_build, the native builds).
@@ -74,3 +76,16 @@ def reproduction(system_file, tmp_path_factory):
 
     out = tmp_path_factory.mktemp("results")
     return out, reproduce(out, 30.0, system_file, progress=False)
+
+
+@pytest.fixture(scope="session", params=["ToraClosedLoop", "ToraClosedLoopNative"])
+def closed_loop_fmu_runs(request, built, tmp_path_factory):
+    """30 s at 1 ms: fmpy simulate on the FMU and tora-cosim run on its SSP (Jacobi);
+    the pythonfmu closed loop and the one of the native FMUs (tests/fmu/test_closed_loop_fmu.py,
+    tests/third_party/test_closed_loop_fmu_hosts.py)."""
+    name = request.param
+    out = tmp_path_factory.mktemp(name)
+    run_program(f"fmpy simulate {built / name}.fmu --stop-time 30 --output-interval 0.001 --output-file r.csv", out)
+    run_program(f"tora-cosim run --system {built / name}.ssp --algorithm jacobi --parameter-set jacobi "
+                "--output j.csv --no-progress", out)
+    return read_result(out / "r.csv"), read_result(out / "j.csv"), built / f"{name}.fmu"

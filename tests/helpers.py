@@ -13,8 +13,6 @@ import sys
 import zipfile
 from pathlib import Path
 
-DATA = Path(__file__).resolve().parent / "data"
-
 
 def pythonfmu_build(
     script: Path, out: Path, project_files=(), replacements: dict[str, str] | None = None, module: str | None = None

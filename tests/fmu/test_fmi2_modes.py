@@ -13,13 +13,12 @@ import os
 import subprocess
 import sys
 import zipfile
-from pathlib import Path
 
 import pytest
 
-from tests.test_native_modes import STANDARD
+from tests.fmi_standard import STANDARD
+from tests.paths import DATA
 
-DATA = Path(__file__).resolve().parent / "data"
 PYTHONFMU_MODELS = ["ToraPlant", "SsgfptController", "CompromiseController"]
 MODES = ["instantiated", "initialization", "step", "terminated", "error"]
 #: Where the standard allows each co-simulation call (the table of tests/test_native_modes.py,

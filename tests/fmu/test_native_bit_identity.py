@@ -19,8 +19,8 @@ import pytest
 from fmpy import extract
 
 from orchestrator import api
+from tests.native_slave import OUTPUTS, Slave
 from tests.plant import DormandPrince45, PlantParameters, ToraDynamics
-from tests.test_native_plant import OUTPUTS, Slave
 
 START = {"q1_0": 0.3, "dq1_0": 0.5, "q3_0": -0.1}
 #: (step, steps, rtol, atol, whether substeps are rejected on the way)

@@ -3,7 +3,6 @@ the exact plant in C, with the interface and the numbers of the pythonfmu ToraPl
 
 from __future__ import annotations
 
-import ctypes
 import math
 import re
 import subprocess
@@ -11,14 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import calloc, extract, free, read_model_description, simulate_fmu
+from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
     fmi2Error,
     fmi2OK,
 )
@@ -29,9 +23,9 @@ from fmus.native_build import CompilerNotFound, NativeBuildError, build_native_p
 from orchestrator import api
 from orchestrator.tora import system as tora
 from tests.helpers import c_compiler
+from tests.native_slave import OUTPUTS, Slave
 from tests.plant import PlantParameters
 
-OUTPUTS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in (1, 2, 3)]
 # Only a machine without a compiler skips; with one, a failing compile fails the tests.
 HAVE_CC = c_compiler() is not None
 pytestmark = pytest.mark.skipif(not HAVE_CC, reason="no C compiler ($CC or cc on PATH) to build ToraPlantNative.fmu")
@@ -45,67 +39,6 @@ def native_fmu(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def native_dir(native_fmu, tmp_path_factory) -> Path:
     return Path(extract(str(native_fmu), unzipdir=str(tmp_path_factory.mktemp("native_x"))))
-
-
-class Slave:
-    """One FMU2Slave instance with a logger that keeps (status, category, message)."""
-
-    def __init__(self, fmu: Path, unzip_dir: Path, name: str = "plant") -> None:
-        self.description = read_model_description(str(fmu))
-        self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
-        self.messages: list[tuple[int, str, str]] = []
-        self.fmu = FMU2Slave(
-            guid=self.description.guid,
-            unzipDirectory=str(unzip_dir),
-            modelIdentifier=self.description.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
-        self.fmu.setupExperiment(startTime=0.0)
-
-    def _log(self, env, instance, status, category, message) -> None:
-        def decode(text):
-            return text.decode("utf-8", "replace") if text else ""
-
-        self.messages.append((status, decode(category), decode(message)))
-
-    def raw(self, function: str, *args) -> int:
-        """An FMI function's status, without fmpy raising on errors."""
-        return self.fmu._functions[function](self.fmu.component, *args)
-
-    def raw_set(self, name: str, value: float) -> int:
-        return self.raw("fmi2SetReal", (ctypes.c_uint * 1)(self.vr[name]), 1, (ctypes.c_double * 1)(value))
-
-    def errors(self) -> list[str]:
-        return [text for status, _, text in self.messages if status >= fmi2Error]
-
-    def set(self, **values: float) -> None:
-        self.fmu.setReal([self.vr[n] for n in values], list(values.values()))
-
-    def get(self, *names: str) -> list[float]:
-        return self.fmu.getReal([self.vr[n] for n in names])
-
-    def initialize(self, **values: float) -> None:
-        self.fmu.enterInitializationMode()
-        if values:
-            self.set(**values)
-        self.fmu.exitInitializationMode()
-
-    def step(self, t: float, h: float) -> None:
-        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-
-    def run(self, t0: float, t1: float, h: float = 0.001) -> float:
-        k0, k1 = round(t0 / h), round(t1 / h)
-        for k in range(k0, k1):
-            self.step(k * h, h)
-        return k1 * h
-
-    def free(self) -> None:
-        self.fmu.freeInstance()
 
 
 @pytest.fixture

@@ -16,10 +16,10 @@ from fmpy.validation import validate_fmu
 
 from fmus import pythonfmu_compat as compat
 from fmus.build import RECIPES
-from tests.helpers import DATA, pythonfmu_build
+from tests.helpers import pythonfmu_build
+from tests.paths import DATA, ROOT
 
 MODELS = ("ToraPlant", "SsgfptController")
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def shipped_library() -> bytes:

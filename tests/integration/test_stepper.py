@@ -14,7 +14,8 @@ from orchestrator import api, session, stepper
 from orchestrator.fmu_slave import FmuSlave
 from orchestrator.master import Connection, Execution, MasterError, StepFailed
 from orchestrator.observers import Recorder
-from tests.helpers import DATA, plain_pythonfmu, require_c_kernel, spy_on_loops
+from tests.helpers import plain_pythonfmu, require_c_kernel, spy_on_loops
+from tests.paths import DATA
 
 
 @pytest.fixture(scope="module", autouse=True)

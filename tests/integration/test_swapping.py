@@ -9,9 +9,9 @@ import pytest
 from orchestrator.api import simulate
 from orchestrator.master import MasterError
 from orchestrator.tora.cli import main
-from tests.helpers import DATA, default_nominal, kinematic_law, pythonfmu_build
+from tests.helpers import default_nominal, kinematic_law, pythonfmu_build
+from tests.paths import DATA, ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 STOP = 6.0
 POSITIONS = {"q1": "beam_angle", "q2": "dial_angle", "q3": "cart_position",
              "dq1": "beam_rate", "dq2": "dial_rate", "dq3": "cart_speed"}

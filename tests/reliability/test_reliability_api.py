@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 
 from orchestrator.ssp import ComponentSpec, SystemSpec, write_ssp
-from tests.helpers import DATA, pythonfmu_build
+from tests.helpers import pythonfmu_build
+from tests.paths import DATA
 
 ENGINES = {"C kernel": "0", "Python loop": "1"}
 

@@ -21,8 +21,8 @@ from orchestrator.observers import CsvWriter
 from orchestrator.protocol import MasterError
 from orchestrator.tora.cli import main
 from orchestrator.tora.references import refuse_installed_package
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
 
 

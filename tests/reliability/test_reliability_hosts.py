@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_native_hosts import CASES, fmpy_values, run_host
+from tests.c_hosts import CASES, fmpy_values, run_host
 
 PYTHONFMU_MODELS = ["ToraPlant", "SsgfptController", "CompromiseController"]
 #: Folder names the OS allows that a URI must escape (and that pythonfmu alone misreads).
@@ -145,7 +145,7 @@ def test_the_fmus_and_the_system_may_live_in_a_folder_named_with_escapes(built, 
 @pytest.mark.parametrize("model", PYTHONFMU_MODELS)
 def test_a_wrong_guid_is_refused_with_one_message(built, native_host, tmp_path, model):
     """pythonfmu checks no GUID; the shim does, as the native FMUs do."""
-    from tests.test_native_hosts import unpacked
+    from tests.c_hosts import unpacked
 
     library, guid, resources, _ = unpacked(built / f"{model}.fmu", tmp_path)
     completed = subprocess.run([str(native_host), str(library), "{not-" + guid + "}", resources, "1", "0.001"],

@@ -17,25 +17,10 @@ from orchestrator.archives import check_member_name, extracted
 from orchestrator.fmu_slave import parse_value
 from orchestrator.protocol import MasterError
 from orchestrator.ssp import BoundValue, ComponentSpec, SystemSpec, write_ssp
-from orchestrator.tora.cli import main
+from tests.cli_runs import cli as _cli
+from tests.cli_runs import one_line_exit_2 as _one_line_exit_2
 
 CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
-
-
-def _cli(arguments, capsys) -> tuple[int, str]:
-    """(exit code, stderr) of the command line run in this process."""
-    try:
-        code = main(arguments)
-    except SystemExit as exit_:  # argparse's own errors
-        code = exit_.code
-    return code, capsys.readouterr().err.strip()
-
-
-def _one_line_exit_2(code: int, err: str, *expected: str) -> None:
-    assert code == 2, err
-    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
-    for text in expected:
-        assert text in err, err
 
 
 def _replacing(entry: str, old: str, new: str):

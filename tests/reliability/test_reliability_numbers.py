@@ -19,7 +19,8 @@ from orchestrator.protocol import MasterError
 from orchestrator.session import simulate
 from orchestrator.ssp import BoundValue, ComponentSpec, SystemSpec, write_ssp
 from orchestrator.tora.sweep import parse_values
-from tests.test_reliability_inputs import _cli, _one_line_exit_2
+from tests.cli_runs import cli as _cli
+from tests.cli_runs import one_line_exit_2 as _one_line_exit_2
 
 NOT_ASCII_NUMBERS = ["1_0", "\u0663", "\uff11.\uff15", "\u0663.5", "1\u00a0", "0x10", "e5", "1e", "", "--1"]
 

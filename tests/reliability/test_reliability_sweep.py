@@ -22,7 +22,8 @@ from orchestrator.tora.sweep import sweep
 from orchestrator.tora.sweep.journal import read_journal
 from orchestrator.tora.sweep.spec import JOURNAL, LOCK_FILE
 from orchestrator.tora.system import closed_loop_connections
-from tests.helpers import DATA, pythonfmu_build
+from tests.helpers import pythonfmu_build
+from tests.paths import DATA
 
 
 @pytest.fixture(scope="module")

@@ -12,9 +12,9 @@ import time
 from pathlib import Path
 
 from orchestrator.tempfolders import STAMPED, make_temp_folder, owner_stamp, sweep_up
+from tests.paths import ROOT
 
 CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _folder_of_a_dead_process(scratch: Path, megabytes: int = 0) -> Path:

@@ -18,9 +18,9 @@ from orchestrator.master import Execution, StepFailed
 from orchestrator.ssp import ComponentSpec, SystemSpec, write_ssp
 from orchestrator.tora.cli import main
 from tests import sigmoids
-from tests.helpers import DATA, plain_pythonfmu
+from tests.helpers import plain_pythonfmu
+from tests.paths import DATA
 
-ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
 
 

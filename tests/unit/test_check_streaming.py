@@ -19,8 +19,8 @@ import pytest
 from orchestrator import csvreader
 from orchestrator.check import _band, _outside, check_result
 from orchestrator.tora.cli import main
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 CLOSED_LOOP_SET = ROOT / "fmus" / "ToraClosedLoop" / "references" / "independent" / "adaptive"
 CLOSED_LOOP_REFERENCE = CLOSED_LOOP_SET / "ToraClosedLoop_ref.csv"
 SET_OPTIONS = ["--model", "ToraClosedLoop", "--scenario", "independent", "--mode", "adaptive"]

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
+
 PACKAGES = ("controller", "fmus", "orchestrator")
 #: The application: the controller, the FMUs, the TORA sub-package and the API facade
 #: that re-exports it.  Everything else in orchestrator/ is the generic core.
