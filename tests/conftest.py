@@ -1,12 +1,22 @@
 """Shared fixtures and the test tiers.
 
 The project's FMUs and system file are built once per test session into a temporary
-folder (integration tests always use freshly built FMUs).  Tiers are markers, set
-here from what a test uses, so that ``pytest -m "not integration"`` is the fast loop:
+folder (integration tests always use freshly built FMUs).  A test's tier is the folder
+it lives in; the markers are set here from that folder, never by hand, so that
+``pytest -m "not integration"`` is the fast loop (tests/unit) and ``-m "not third_party"``
+the suite without other vendors' tools:
 
-* ``integration``: uses the built FMUs (the fixtures below) or builds FMUs itself;
-* ``fmu_build``: builds FMUs (pythonfmu, a C compiler) into a temporary folder;
-* ``third_party``: another vendor's master or FMU (set in those modules).
+* ``tests/unit``: no marker: in this process, no FMU built, no child process to kill;
+* ``tests/fmu``: ``fmu_build``, ``integration``: the FMUs themselves, built here;
+* ``tests/integration``: ``integration``: the master, the CLI and sweeps on built FMUs;
+* ``tests/third_party``: ``third_party``, ``integration``: another vendor's master or FMU;
+* ``tests/reliability``: ``reliability``, ``integration``: faults, signals, kills, bad input
+  on built FMUs, resource limits;
+* ``tests/reproduction``: ``reproduction``, ``integration``: the paper's claims and figures.
+
+A unit test that uses a fixture that builds FMUs fails the collection (one line naming
+it), and so does a marker set by hand that its folder does not give: the tiers cannot
+rot silently.
 """
 
 from __future__ import annotations
@@ -17,24 +27,45 @@ import pytest
 
 from tests.fmpy_cli import read_result, run_program
 
-#: Fixtures whose use makes a test an integration test (they build real FMUs).
-BUILDING_FIXTURES = {"built", "system_file"}
-#: Test modules that build FMUs of their own (helpers.pythonfmu_build, the native builds).
-BUILDING_MODULES = {"test_native_plant", "test_fmi3_master", "test_robustness", "test_stepper", "test_swapping",
-                    "test_third_party_masters", "test_vendor_fmus", "test_fmus", "test_pythonfmu_compat",
-                    "test_native_hosts", "test_compromise_fmu", "test_reproduction_provenance",
-                    "test_cross_check", "test_reliability_api", "test_reliability_sweep", "test_reliability_build"}
+#: tests/<folder> -> the markers of its tier.
+TIERS: dict[str, tuple[str, ...]] = {
+    "unit": (),
+    "fmu": ("fmu_build", "integration"),
+    "integration": ("integration",),
+    "third_party": ("third_party", "integration"),
+    "reliability": ("reliability", "integration"),
+    "reproduction": ("reproduction", "integration"),
+}
+TIER_MARKERS = {marker for markers in TIERS.values() for marker in markers}
+#: Fixtures that build real FMUs (directly or through another of them): never in tests/unit.
+BUILDING_FIXTURES = {"built", "system_file", "reproduction", "closed_loop_fmu_runs"}
+HERE = Path(__file__).resolve().parent
+
+
+def tier_of(path: Path) -> str | None:
+    """The tier folder a test file lives in (None outside tests/<tier>/)."""
+    parts = Path(path).resolve().relative_to(HERE).parts
+    return parts[0] if len(parts) > 1 and parts[0] in TIERS else None
 
 
 def pytest_collection_modifyitems(items) -> None:
+    problems = []
     for item in items:
-        module = item.module.__name__.rsplit(".", 1)[-1] if item.module else ""
-        builds = bool(BUILDING_FIXTURES & set(item.fixturenames)) or module in BUILDING_MODULES
-        if builds:
-            item.add_marker(pytest.mark.fmu_build)
-            item.add_marker(pytest.mark.integration)
-        if item.get_closest_marker("third_party"):
-            item.add_marker(pytest.mark.integration)
+        tier = tier_of(item.path)
+        if tier is None:
+            problems.append(f"{item.nodeid}: a test lives in one of the tier folders tests/{{{','.join(TIERS)}}}")
+            continue
+        by_hand = {mark.name for mark in item.iter_markers()} & TIER_MARKERS
+        if by_hand - set(TIERS[tier]):
+            problems.append(f"{item.nodeid}: marked {', '.join(sorted(by_hand - set(TIERS[tier])))} by hand, which "
+                            f"tests/{tier} is not: move it to the folder of its tier")
+        if tier == "unit" and (building := sorted(BUILDING_FIXTURES & set(item.fixturenames))):
+            problems.append(f"{item.nodeid}: a unit test uses {', '.join(building)}, which builds FMUs: "
+                            "move it to tests/fmu or tests/integration")
+        for marker in TIERS[tier]:
+            item.add_marker(marker)
+    if problems:
+        raise pytest.UsageError("the test tiers (tests/conftest.py):\n" + "\n".join(problems))
 
 
 @pytest.fixture(scope="session")

@@ -20,16 +20,13 @@ from fmpy.validation import validate_fmu
 from controller.parameters import ControllerParameters
 from controller.ssgfpt import Ssgfpt
 from fmus import native_build, native_controller
-from fmus.native_build import NativeBuildError
 from orchestrator import api
 from orchestrator.ssp import load_ssp
+from tests.controller_cases import THREE_FIXED_POINTS
 
 NATIVE = "SsgfptControllerNative.fmu"
 INPUTS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in (1, 2, 3)]
 REALS_OUT = ["Q1", "qN1", "qN2", "qN3", "ddq_des", "ddq_deformed"]
-#: Kc, Dc, Jc for which the SSGFPT map has three fixed points (found by a random
-#: search over (0, 1)^3; tests/test_robustness.py refuses them in the Python FMU).
-THREE_FIXED_POINTS = {"Kc": 0.3639211765245108, "Dc": 0.19440193583908325, "Jc": 0.025206178329937177}
 
 
 # -- the FMU as a file ------------------------------------------------------------------
@@ -84,31 +81,6 @@ def test_both_c_files_compile_without_warnings(tmp_path):
         result = subprocess.run(command, capture_output=True, text=True)
         assert result.returncode == 0, result.stderr
         assert result.stderr == ""
-
-
-def test_the_c_table_is_the_generated_one_and_a_stale_one_stops_the_build():
-    variables = native_controller.model_variables()
-    source = native_controller.SOURCE.read_text()
-    assert native_build.render_variable_table(variables) in source
-    native_build.check_variable_table(variables, source)
-    stale = {
-        "X(Kc, 0.5, FIXED)": "X(Kc, 0.55, FIXED)",
-        "X(response_delay, 0, FIXED_INTEGER)": "X(response_delay, 0, FIXED)",
-        "X(Q1_max, 1000.0, TUNABLE)": "X(Q1_max, 1000.0, FIXED)",
-        "X(ddq_deformed, 0.0, OUTPUT)": "",
-    }
-    for old, new in stale.items():
-        assert old in source
-        with pytest.raises(NativeBuildError):
-            native_build.check_variable_table(variables, source.replace(old, new))
-
-
-def test_a_changed_python_default_stops_the_build():
-    source = native_controller.SOURCE.read_text()
-    variables = native_controller.model_variables()
-    changed = [dict(v, start=4.5) if v["name"] == "Lambda" else v for v in variables]
-    with pytest.raises(NativeBuildError, match="Lambda = 4.5"):
-        native_build.check_variable_table(changed, source)
 
 
 def test_the_native_system_is_the_default_system_of_the_native_fmus(built):
@@ -306,10 +278,6 @@ def test_bad_parameters_refuse_initialization_naming_the_variable(slave, values)
     # Exactly the Python controller's message: every 'name = value: allowed range'.
     assert controller.errors()[-1] == "controller: " + "; ".join(problems)
     assert any(name in controller.errors()[-1] for name in values)
-
-
-def test_three_fixed_points_are_refused_by_count():
-    assert len(Ssgfpt(**THREE_FIXED_POINTS).fixed_points()) == 3  # the premise of the case above
 
 
 def test_parameters_set_after_initialization(slave):

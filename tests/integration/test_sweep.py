@@ -26,10 +26,8 @@ from orchestrator.tora.cli import main
 from orchestrator.tora.metrics import axis_metrics, cycle_table
 from orchestrator.tora.sweep import (
     AXIS_METRICS,
-    SweepError,
     SystemInfo,
     metric_columns,
-    parse_values,
     plan_runs,
     run_key,
     sweep,
@@ -85,17 +83,6 @@ def single_run_metrics(system_file, parameters, stop_time):
 def same(a, b) -> bool:
     a, b = float(a), float(b)
     return (math.isnan(a) and math.isnan(b)) or a == b
-
-
-# -- planning, without a cluster ---------------------------------------------------------------------
-def test_grid_syntax():
-    assert parse_values("-2:-0.25:8") == [float(v) for v in np.linspace(-2, -0.25, 8)]
-    assert parse_values("-2:-0.25:8")[0] == -2.0 and parse_values("-2:-0.25:8")[-1] == -0.25
-    assert parse_values("true,false") == ["true", "false"]
-    assert parse_values("3") == ["3"]
-    for bad in ("1:2", "1:2:0", "a:2:3", "1:2:x", "1,,2"):
-        with pytest.raises(SweepError):
-            parse_values(bad)
 
 
 def test_plan_types_keys_samples_and_factors(system_file):

@@ -18,21 +18,11 @@ import pytest
 
 from orchestrator.master import Execution
 from orchestrator.observers import CsvWriter
-from orchestrator.protocol import MasterError
 from orchestrator.tora.cli import main
-from orchestrator.tora.references import refuse_installed_package
+from tests.cli_runs import cli_streams as _cli
 from tests.paths import ROOT
 
 CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
-
-
-def _cli(arguments, capsys) -> tuple[int, str, str]:
-    try:
-        code = main(arguments)
-    except SystemExit as exit_:  # argparse's own errors
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err.strip()
 
 
 # -- 6. exit codes, --debug, typos, help ------------------------------------------------------------
@@ -43,23 +33,6 @@ def test_debug_after_the_subcommand_keeps_exit_2_and_shows_the_traceback(system_
     assert code == 2 and "Traceback" in err and err.splitlines()[-1].startswith("tora-cosim: error: plant.nope")
 
 
-def test_without_debug_no_traceback_even_for_an_unexpected_error(tmp_path, capsys, monkeypatch):
-    import orchestrator.tora.run as run_module
-
-    def defect(*args, **kwargs):
-        raise ZeroDivisionError("a defect")
-
-    monkeypatch.setattr(run_module, "run_and_summarize", defect)
-    code, _, err = _cli(["run", "--output", str(tmp_path / "r.csv")], capsys)
-    assert code == 1 and err == "tora-cosim: internal error: ZeroDivisionError: a defect (--debug shows where)"
-
-
-def test_an_option_typo_gets_the_subcommands_usage_and_a_suggestion(capsys):
-    code, _, err = _cli(["run", "--stop-tme", "3"], capsys)
-    assert code == 2 and err.startswith("usage: tora-cosim run ")
-    assert "unrecognized arguments: --stop-tme (did you mean --stop-time?)" in err
-
-
 def test_a_variable_typo_gets_a_suggestion(system_file, tmp_path, capsys):
     code, _, err = _cli(["run", "--system", str(system_file), "--set", "controller.lambda=3", "--stop-time", "0.01",
                          "--output", str(tmp_path / "r.csv")], capsys)
@@ -67,11 +40,6 @@ def test_a_variable_typo_gets_a_suggestion(system_file, tmp_path, capsys):
     code, _, err = _cli(["run", "--system", str(system_file), "--set", "plnat.m=3", "--stop-time", "0.01",
                          "--output", str(tmp_path / "r.csv")], capsys)
     assert code == 2 and "(did you mean 'plant'?)" in err
-
-
-def test_run_help_has_examples(capsys):
-    code, out, _ = _cli(["run", "--help"], capsys)
-    assert code == 0 and "examples:" in out and "tora-cosim run --stop-time 5" in out and "--debug" in out
 
 
 @pytest.mark.parametrize("signal_number", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
@@ -341,13 +309,6 @@ def test_check_refuses_a_malformed_result_with_exit_2(short_run, tmp_path, capsy
     assert code == 2 and reason in err and str(bad) in err and len(err.splitlines()) == 1, err
 
 
-def test_check_of_a_fifo_is_refused_at_once(tmp_path, capsys):
-    fifo = tmp_path / "fifo.csv"
-    os.mkfifo(fifo)
-    code, _, err = _cli(["check", str(fifo)], capsys)
-    assert code == 2 and "not a regular file" in err
-
-
 @pytest.mark.parametrize("option, value", [("--atol", "nan"), ("--atol", "-1"), ("--rtol", "inf"), ("--rtol", "-0.1")])
 def test_invalid_tolerances_are_bad_input(short_run, capsys, option, value):
     code, _, err = _cli(["check", str(short_run), "--scenario", "independent", "--overlap", option, value], capsys)
@@ -412,25 +373,6 @@ def test_a_changed_short_run_still_fails_on_the_overlap(system_file, tmp_path, c
     assert code == 1 and "check FAILED" in text
 
 
-def test_references_refuse_to_write_into_an_installed_package(tmp_path):
-    installed = tmp_path / "lib" / "python3.11" / "site-packages" / "fmus"
-    installed.mkdir(parents=True)
-    with pytest.raises(MasterError, match="is installed, not a source checkout.*--fmus-dir"):
-        refuse_installed_package(installed)
-    refuse_installed_package(ROOT / "fmus")  # this source checkout is fine
-
-
-def test_the_references_command_is_refused_before_anything_runs(tmp_path, capsys, monkeypatch):
-    import orchestrator.tora.references as references
-
-    installed = tmp_path / "site-packages" / "fmus"
-    installed.mkdir(parents=True)
-    monkeypatch.setattr(references, "FMU_FOLDER", installed)
-    code, _, err = _cli(["references"], capsys)
-    assert code == 2 and "is installed, not a source checkout" in err
-    assert list(installed.iterdir()) == []
-
-
 # -- 8. where things are built; the CSV header ----------------------------------------------------------
 
 def test_the_api_builds_its_default_system_in_the_user_cache_not_the_working_folder(tmp_path):
@@ -447,15 +389,6 @@ def test_the_api_builds_its_default_system_in_the_user_cache_not_the_working_fol
     assert list(work.iterdir()) == []  # no build/ (nor anything else) in the caller's folder
     folder = cache / "tora-cosim" / __version__ / "build"
     assert (folder / "ToraClosedLoop.ssp").exists() and (folder / "sources.sha256").exists()
-
-
-def test_ci_uses_virtual_environments_of_its_own():
-    """The README's test command in one temporary environment, the floor job in another."""
-    script = (ROOT / ".ci" / "run").read_text()
-    assert "rm -rf .venv" not in script and 'venv="$(mktemp -d' in script and 'floor="$(mktemp -d' in script
-    assert "trap 'rm -rf \"$venv\" \"$floor\"' EXIT" in script
-    assert "pip install '.[test]' && ruff check . && python -m pytest" in script
-    assert "pip install -c \"$floor/constraints.txt\" '.[test-core]'" in script and 'pytest -m "not integration"' in script
 
 
 def test_a_quote_in_an_instance_name_keeps_the_header_readable(built, tmp_path):

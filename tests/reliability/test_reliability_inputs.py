@@ -13,9 +13,6 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.archives import check_member_name, extracted
-from orchestrator.fmu_slave import parse_value
-from orchestrator.protocol import MasterError
 from orchestrator.ssp import BoundValue, ComponentSpec, SystemSpec, write_ssp
 from tests.cli_runs import cli as _cli
 from tests.cli_runs import one_line_exit_2 as _one_line_exit_2
@@ -123,39 +120,6 @@ def test_a_zip_bomb_ssd_is_refused_without_inflating_it(system_file, tmp_path):
     assert peak_mb < 300, peak_mb
 
 
-@pytest.mark.parametrize("name", ["", "/x", "..", "a/../../b", "a\\b", "C:x", "x\x00y"])
-def test_member_names_that_leave_the_archive(name, tmp_path):
-    with pytest.raises(MasterError, match="only paths inside the archive"):
-        check_member_name(name, tmp_path / "a.zip")
-
-
-def test_member_names_inside_the_archive_pass(tmp_path):
-    for name in ("resources/ToraPlant.fmu", "a/b/c.txt", "x..y/z"):
-        assert check_member_name(name, tmp_path / "a.zip") == name
-
-
-def test_an_fmu_is_extracted_without_what_no_simulation_reads(tmp_path):
-    fmu = tmp_path / "Model.fmu"
-    with zipfile.ZipFile(fmu, "w") as archive:
-        for name in ("modelDescription.xml", "binaries/linux64/Model.so", "resources/data.txt",
-                     "extra/org.fmi-standard.fmi-ls-ref/reference.csv", "documentation/index.html",
-                     "sources/model.c", "extras.txt"):
-            archive.writestr(name, "x")
-    folder = extracted(fmu)
-    found = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
-    assert found == ["binaries/linux64/Model.so", "extras.txt", "modelDescription.xml", "resources/data.txt"]
-
-
-def test_a_left_out_member_that_leaves_the_archive_is_still_refused(tmp_path):
-    fmu = tmp_path / "Evil.fmu"
-    with zipfile.ZipFile(fmu, "w") as archive:
-        archive.writestr("modelDescription.xml", "x")
-        archive.writestr("extra/../../escaped.txt", "x")
-    with pytest.raises(MasterError, match="only paths inside the archive"):
-        extracted(fmu)
-    assert not (tmp_path.parent / "escaped.txt").exists()
-
-
 # -- 3. values checked before they reach an FMU --------------------------------------------------
 
 @pytest.mark.parametrize("value", ["4294967297", "4294967296", "2147483648", "-2147483649", "1e10", "inf", "nan"])
@@ -163,16 +127,6 @@ def test_integers_outside_32_bits_are_refused(system_file, tmp_path, capsys, val
     code, err = _run(system_file, tmp_path, capsys, "--set", f"controller.response_delay={value}")
     _one_line_exit_2(code, err, "controller.response_delay")
     assert "32-bit" in err or "not an Integer" in err
-
-
-def test_integer_parsing_is_exact_at_the_limits():
-    assert parse_value("Integer", "2147483647", "x") == 2**31 - 1
-    assert parse_value("Integer", -(2**31), "x") == -(2**31)
-    assert parse_value("Integer", " 7 ", "x") == 7 and parse_value("Integer", 3, "x") == 3
-    with pytest.raises(MasterError, match="not an Integer"):  # an Integer is an integer literal (docs/usage.md)
-        parse_value("Integer", 3.0, "x")
-    with pytest.raises(MasterError, match="outside the 32-bit"):
-        parse_value("Integer", 2**63, "x")
 
 
 @pytest.mark.parametrize("ssp_type, text", [("String", "2.0"), ("Integer", "2"), ("Boolean", "true")])

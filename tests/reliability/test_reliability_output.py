@@ -3,7 +3,6 @@ disk full as one line, no leaked descriptor."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -13,8 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.csvfile import PAGE_SIZE, CsvWriter, LockedFile, csv_header, read_complete_lines
-from orchestrator.protocol import MasterError, OutputFailed
+from orchestrator.csvfile import CsvWriter
+from orchestrator.protocol import OutputFailed
+from tests.result_files import assert_whole_rows
 
 #: Writers that spend their time inside write(2), each killed at a random moment: the
 #: rows (of varying length) are formatted once; each forked child hands them to its
@@ -55,18 +55,6 @@ print("done", attempt, inside)
 """
 
 
-def _assert_whole_rows(data: bytes, columns: int, parse: bool = True) -> int:
-    """Every line a complete row of ``columns`` numbers (``parse``: each field read as a
-    number, else only the last line's); returns the number of rows."""
-    assert data.endswith(b"\n"), f"the file ends inside a row: {data[-80:]!r}"
-    lines = data.split(b"\n")[:-1]
-    assert lines[0].count(b",") == columns - 1
-    assert {line.count(b",") for line in lines} == {columns - 1}
-    for line in lines[1:] if parse else lines[1:][-1:]:
-        [float(field) for field in line.split(b",")]
-    return len(lines) - 1
-
-
 def _kill_writers(folder: Path, count: int, batch: int, wanted: int, script: str = KILLER) -> tuple[int, int, int]:
     """Kill writers until ``wanted`` kills landed inside a write (at most ``count``):
     (writers killed, kills inside a write, files that end inside a row)."""
@@ -87,99 +75,12 @@ def test_sigkill_at_random_moments_never_leaves_a_torn_line(tmp_path):
     assert torn == 0
     assert inside == 15, (attempts, inside)  # the test really exercised kills inside a write
     for path in (tmp_path / "placed").glob("killed_*.csv"):
-        _assert_whole_rows(path.read_bytes(), 14, parse=False)
+        assert_whole_rows(path.read_bytes(), 14, parse=False)
     (tmp_path / "control").mkdir()
     unplaced = KILLER.replace("flush_seconds=1e9)", "flush_seconds=1e9, page_size=1 << 62)")
     assert unplaced != KILLER
     _, inside, torn = _kill_writers(tmp_path / "control", 300, 5_000, 5, unplaced)
     assert inside == 5 and torn > 0
-
-
-def test_no_line_crosses_a_page_boundary(tmp_path):
-    """The placement itself: every page boundary of the file is a line end."""
-    out = tmp_path / "placed.csv"
-    writer = CsvWriter(out, batch_rows=777)
-    rng = np.random.default_rng(3)
-    columns = [f"a.v{i}" for i in range(7)] + ["a.k"]
-    values = np.zeros(8)
-    writer.started(columns, ["Real"] * 7 + ["Integer"], 0.0, values, 20_000)
-    for step in range(1, 20_001):
-        values[:7] = rng.standard_normal(7) * 10.0 ** rng.integers(-20, 20, 7)
-        values[7] = step
-        writer.stepped(step, step * 1e-3, values)
-    writer.finished(None)
-    data = out.read_bytes()
-    assert len(data) > 50 * PAGE_SIZE
-    for boundary in range(PAGE_SIZE, len(data), PAGE_SIZE):
-        assert data[boundary - 1:boundary] == b"\n", boundary
-    assert _assert_whole_rows(data, 9) == 20_001
-    frame = __import__("pandas").read_csv(out)
-    assert frame["a.k"].dtype == np.int64 and frame["a.k"].iloc[-1] == 20_000  # padding reads as the number
-
-
-def test_a_second_writer_is_refused_and_the_first_file_stays_intact(tmp_path):
-    out = tmp_path / "shared.csv"
-    first = CsvWriter(out)
-    first.started(["a.x"], ["Real"], 0.0, np.zeros(1), 10)
-    for step in range(1, 6):
-        first.stepped(step, step * 0.1, np.full(1, step))
-    first.flush()
-    before = out.read_bytes()
-    second = CsvWriter(out)
-    with pytest.raises(MasterError, match="another run is writing this result file"):
-        second.started(["b.y"], ["Real"], 0.0, np.zeros(1), 10)
-    assert out.read_bytes() == before  # not truncated by the refused writer
-    first.finished(None)
-    assert _assert_whole_rows(out.read_bytes(), 2) == 6
-
-
-@pytest.mark.parametrize("case", ["directory", "under a file", "empty name", "too long", "read-only folder"])
-def test_an_unwritable_output_is_one_line(tmp_path, case):
-    (tmp_path / "plain").write_text("x")
-    readonly = tmp_path / "ro"
-    readonly.mkdir()
-    readonly.chmod(0o500)
-    path = {"directory": tmp_path, "under a file": tmp_path / "plain" / "r.csv", "empty name": "",
-            "too long": tmp_path / ("x" * 300), "read-only folder": readonly / "r.csv"}[case]
-    if case == "read-only folder" and os.geteuid() == 0:
-        path = Path("/proc/no-such-file.csv")  # root may write anywhere else; not into /proc
-    with pytest.raises(MasterError, match="cannot write the result file|needs a name") as caught:
-        LockedFile(path)
-    assert "\n" not in str(caught.value)
-
-
-def test_a_quote_in_an_instance_name_is_escaped_and_a_line_break_refused():
-    assert csv_header(["time", 'my "plant".x']) == '"time","my ""plant"".x"\n'
-    with pytest.raises(MasterError, match="line break"):
-        csv_header(["time", "bad\nname.x"])
-
-
-def test_a_torn_last_line_is_detected_by_the_reader(tmp_path):
-    torn = tmp_path / "torn.csv"
-    torn.write_bytes(b'"time","a.x"\n0.0,1.0\n0.1,2.')
-    with pytest.raises(MasterError, match="line 3 is incomplete"):
-        read_complete_lines(torn)
-    fifo = tmp_path / "fifo"
-    os.mkfifo(fifo)
-    with pytest.raises(MasterError, match="not a regular file"):
-        read_complete_lines(fifo)  # and does not hang
-
-
-def _open_descriptors() -> int:
-    return len(os.listdir("/proc/self/fd"))
-
-
-def test_dev_full_fails_with_one_line_and_leaks_no_descriptor():
-    before = _open_descriptors()
-    for _ in range(50):
-        writer = CsvWriter(Path("/dev/full"), batch_rows=10)
-        writer.started(["a.x"], ["Real"], 0.0, np.zeros(1), 100)
-        with pytest.raises(OutputFailed, match="/dev/full: No space left on device"):
-            for step in range(1, 101):
-                writer.stepped(step, step * 0.1, np.zeros(1))
-            writer.finished(None)
-        writer.finished(OutputFailed("already reported"))  # the master's finally: no second error
-    assert _open_descriptors() == before
 
 
 def _small_tmpfs(tmp_path: Path) -> Path | None:
@@ -209,7 +110,7 @@ def test_a_full_disk_ends_the_run_with_one_line_and_only_complete_rows(tmp_path)
         writer.finished(caught.value)
         if folder is not None:
             data = target.read_bytes()
-            assert len(data) > 30_000 and _assert_whole_rows(data, 3) == writer.rows_written
+            assert len(data) > 30_000 and assert_whole_rows(data, 3) == writer.rows_written
     finally:
         if folder is not None:
             subprocess.run(["umount", str(folder)], check=True)

@@ -63,10 +63,3 @@ def test_a_perturbed_run_fails_the_check(system_file, tmp_path, capsys, perturba
     assert main(["check", str(out)]) == 1
     text = capsys.readouterr().out
     assert "check FAILED" in text and "worst signal" in text
-
-
-def test_check_reports_a_reference_it_cannot_read(tmp_path, capsys):
-    bogus = tmp_path / "bogus.csv"
-    bogus.write_text("not,a,result\n1,2,3\n")
-    assert main(["check", str(bogus), "--reference", str(bogus)]) == 2
-    assert "first column must be 'time'" in capsys.readouterr().err

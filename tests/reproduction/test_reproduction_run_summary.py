@@ -37,11 +37,3 @@ def test_the_run_summary_prints_slot_end_errors(system_file, tmp_path, capsys):
     lines = {line.split()[0]: line for line in text.splitlines() if line.startswith("  q")}
     assert set(lines) == {"q1", "q2", "q3"}
     assert all("(1)" in line for line in lines.values())  # one slot each by 4.5 s
-
-
-def test_a_system_without_the_slot_column_prints_no_slot_ends():
-    tracking = TrackingObserver()
-    names = ["time", "controller.qN1", "controller.qN2", "controller.qN3", "plant.q1", "plant.q2", "plant.q3"]
-    tracking.started(names, None, 0.0, np.zeros(len(names)), 2)
-    tracking.stepped(1, 0.001, np.array([0.001, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0]))
-    assert tracking.rms() is not None and tracking.slot_end_errors() is None

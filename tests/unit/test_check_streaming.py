@@ -8,8 +8,6 @@ from __future__ import annotations
 import bz2
 import gzip
 import lzma
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -18,77 +16,9 @@ import pytest
 
 from orchestrator import csvreader
 from orchestrator.check import _band, _outside, check_result
-from orchestrator.tora.cli import main
-from tests.paths import ROOT
-
-CLOSED_LOOP_SET = ROOT / "fmus" / "ToraClosedLoop" / "references" / "independent" / "adaptive"
-CLOSED_LOOP_REFERENCE = CLOSED_LOOP_SET / "ToraClosedLoop_ref.csv"
-SET_OPTIONS = ["--model", "ToraClosedLoop", "--scenario", "independent", "--mode", "adaptive"]
-
-# VmHWM is the peak of the child's own memory map (getrusage's ru_maxrss would also
-# count the parent's peak, which Linux carries over fork and exec).
-PROBE = ("import sys\nfrom orchestrator.tora.cli import main\ncode = main(sys.argv[1:])\n"
-         "peak = next(int(line.split()[1]) for line in open('/proc/self/status') if line.startswith('VmHWM:'))\n"
-         "print(peak // 1024, code)")
-
-
-def _check_in_child(arguments: list[str]) -> tuple[int, int, str, str]:
-    """(peak RSS in MB, exit code, stdout, stderr) of ``tora-cosim check`` in a child."""
-    completed = subprocess.run([sys.executable, "-c", PROBE, "check", *arguments], capture_output=True, text=True,
-                               timeout=600, cwd=ROOT)
-    *report, last = completed.stdout.strip().splitlines()
-    peak_mb, code = map(int, last.split())
-    return peak_mb, code, "\n".join(report), completed.stderr.strip()
-
-
-def _cli(arguments, capsys) -> tuple[int, str, str]:
-    code = main(arguments)
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err.strip()
-
+from tests.check_inputs import CLOSED_LOOP_REFERENCE, SET_OPTIONS, check_cli
 
 # -- memory ---------------------------------------------------------------------------------------
-
-@pytest.mark.integration
-def test_a_sparse_2_gb_file_is_named_binary_in_little_memory(tmp_path):
-    sparse = tmp_path / "sparse.csv"
-    with open(sparse, "wb") as handle:
-        handle.truncate(2 * 1024**3)
-    peak_mb, code, _, err = _check_in_child([str(sparse)])
-    assert code == 2 and f"{sparse}: a binary file, not a CSV" in err and len(err.splitlines()) == 1, err
-    assert peak_mb < 100, peak_mb
-
-
-def _large_result(path: Path, size: int = 90_000_000) -> Path:
-    """A closed-loop result of about ``size`` bytes: the committed 5 s set, then the same
-    rows again and again at later times (one row per ms, as a 15 min run writes)."""
-    data = CLOSED_LOOP_REFERENCE.read_bytes()
-    header, _, body = data.partition(b"\n")
-    rows = [line.split(b",", 1)[1] for line in body.split(b"\n")[1:-1]]  # without the row at t = 0
-    step = 0.001
-    with open(path, "wb") as out:
-        out.write(data)
-        index = len(rows)
-        while out.tell() < size:
-            block = []
-            for row in rows:
-                index += 1
-                block.append(repr(round(index * step, 9)).encode() + b"," + row)
-            out.write(b"\n".join(block) + b"\n")
-    return path
-
-
-@pytest.mark.integration
-def test_a_90_mb_result_is_checked_in_little_memory_and_passes(tmp_path, capsys):
-    big = _large_result(tmp_path / "big.csv")
-    assert big.stat().st_size > 90_000_000
-    peak_mb, code, report, err = _check_in_child([str(big), *SET_OPTIONS])
-    assert code == 0 and report.endswith("check passed"), report + err
-    assert peak_mb < 100, peak_mb
-    # the same report as the set's own 5 s, but for the share outside the band (more rows)
-    own = _cli(["check", str(CLOSED_LOOP_REFERENCE), *SET_OPTIONS], capsys)[1]
-    strict = [line.split(";")[0] for line in report.splitlines()]
-    assert strict == [line.split(";")[0] for line in own.strip().splitlines()]
 
 
 # -- what a file that is no result is ----------------------------------------------------------------
@@ -123,7 +53,7 @@ def test_a_file_that_is_no_result_is_named_in_one_line(tmp_path, capsys, kind, p
     head = b"".join(CLOSED_LOOP_REFERENCE.read_bytes().splitlines(keepends=True)[:200])  # small: quick to pack
     bad.write_bytes(pack(head))
     for arguments in ([str(bad), *SET_OPTIONS], [str(CLOSED_LOOP_REFERENCE), "--reference", str(bad)]):
-        code, _, err = _cli(["check", *arguments], capsys)
+        code, _, err = check_cli(["check", *arguments], capsys)
         assert code == 2 and f"{bad}: {message}" in err and len(err.splitlines()) == 1, err
 
 
@@ -132,20 +62,20 @@ def test_the_line_numbers_of_a_binary_file_are_its_own(tmp_path, capsys):
     lines = data.split(b"\n")
     bad = tmp_path / "nul.csv"
     bad.write_bytes(b"\n".join(lines[:3000]) + b"\n\x00" + b"\n".join(lines[3000:]))
-    assert _cli(["check", str(bad), *SET_OPTIONS], capsys)[2].endswith("(a NUL byte on line 3001)")
+    assert check_cli(["check", str(bad), *SET_OPTIONS], capsys)[2].endswith("(a NUL byte on line 3001)")
 
 
 def test_a_line_without_end_is_refused_after_at_most_max_line_bytes(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(csvreader, "MAX_LINE_BYTES", 100_000)
     endless = tmp_path / "endless.csv"
     endless.write_bytes(b"1" * 5_000_000)
-    code, _, err = _cli(["check", str(endless)], capsys)
+    code, _, err = check_cli(["check", str(endless)], capsys)
     assert code == 2 and "line 1 is longer than" in err
 
 
 def test_a_large_file_is_no_reference(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(csvreader, "MAX_WHOLE_BYTES", 100_000)
-    code, _, err = _cli(["check", str(CLOSED_LOOP_REFERENCE), "--reference", str(CLOSED_LOOP_REFERENCE)], capsys)
+    code, _, err = check_cli(["check", str(CLOSED_LOOP_REFERENCE), "--reference", str(CLOSED_LOOP_REFERENCE)], capsys)
     assert code == 2 and "a reference is read whole" in err and "give the larger file as the result" in err
 
 
@@ -225,7 +155,7 @@ def test_the_tolerance_is_atol_plus_rtol_times_the_largest_reference_value(tmp_p
     result = _result_off_by(tmp_path, reference_at_4, error)
     arguments = ["check", str(result), "--reference", str(reference_at_4), "--instance", "a",
                  "--atol", repr(ATOL), "--rtol", repr(RTOL)]
-    code, out, err = _cli(arguments, capsys)
+    code, out, err = check_cli(arguments, capsys)
     assert code == (0 if passes else 1), out + err
     assert f"max |error| {abs(error):.3e} at t = 0.370 s (tolerance {ATOL + RTOL * 4:.1e})" in out
 
@@ -234,6 +164,6 @@ def test_both_tolerances_count(tmp_path, capsys, reference_at_4):
     """The file at exactly atol + rtol * 4 fails with either tolerance alone."""
     result = _result_off_by(tmp_path, reference_at_4, ATOL + RTOL * 4.0)
     base = ["check", str(result), "--reference", str(reference_at_4), "--instance", "a"]
-    assert _cli([*base, "--atol", repr(ATOL), "--rtol", repr(RTOL)], capsys)[0] == 0
-    assert _cli([*base, "--atol", repr(ATOL), "--rtol", "0"], capsys)[0] == 1
-    assert _cli([*base, "--atol", "0", "--rtol", repr(RTOL)], capsys)[0] == 1
+    assert check_cli([*base, "--atol", repr(ATOL), "--rtol", repr(RTOL)], capsys)[0] == 0
+    assert check_cli([*base, "--atol", repr(ATOL), "--rtol", "0"], capsys)[0] == 1
+    assert check_cli([*base, "--atol", "0", "--rtol", repr(RTOL)], capsys)[0] == 1

@@ -174,15 +174,3 @@ def test_memory_stays_flat_in_run_length_when_streaming(tmp_path):
     (_, at_50k), (_, at_300k) = [row for row in probe.rows if isinstance(row[0], int)]
     assert at_300k - at_50k < 5.0
     assert sum(1 for _ in open(tmp_path / "long.csv")) == 300_002
-
-
-def test_output_interval_thins_rows_but_not_steps(system_file, tmp_path):
-    from orchestrator.api import simulate
-
-    frame = simulate(system_file, stop_time=1.0, output_interval=0.01, output=tmp_path / "thin.csv")
-    assert len(frame) == 101 and frame["time"].iloc[1] == pytest.approx(0.01)
-    assert sum(1 for _ in open(tmp_path / "thin.csv")) == 102
-    full = simulate(system_file, stop_time=1.0)
-    assert frame["plant.q1"].iloc[-1] == full["plant.q1"].iloc[-1]  # same 1 ms steps underneath
-    with pytest.raises(MasterError, match="whole number"):
-        simulate(system_file, stop_time=1.0, output_interval=0.0015)

@@ -69,15 +69,3 @@ def test_axis_metrics_can_use_another_runs_adaptive_cycles():
     assert np.isnan(axis_metrics(table, 1)["acceleration_rms"])
     steps = np.array([0, 0, 1, 1] + [0] * 8, dtype=bool)
     assert axis_metrics(table, 1, adaptive_steps=steps)["acceleration_rms"] == pytest.approx(1.0)
-
-
-def test_tracking_observer_sums_the_same_errors_as_the_table(system_file):
-    from orchestrator.api import simulate
-    from orchestrator.tora.metrics import TrackingObserver
-
-    tracking = TrackingObserver()
-    frame = simulate(system_file, stop_time=3.0, observers=[tracking])
-    expected = tracking_rms(frame)
-    for axis, value in tracking.rms().items():
-        assert value == pytest.approx(expected[axis], rel=1e-12)
-    assert tracking.steps == 3000 and tracking.last_time == pytest.approx(3.0)

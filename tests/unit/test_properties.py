@@ -154,22 +154,3 @@ def test_random_bytes_as_fmu_or_ssp_give_one_line_errors(tmp_path, data):
     with pytest.raises(SspError) as ssp_error:
         load_ssp(path)
     assert len(str(ssp_error.value).splitlines()) == 1
-
-
-@pytest.fixture(scope="module")
-def archives(built):
-    return (built / "ToraPlant.fmu").read_bytes(), (built / "ToraClosedLoop.ssp").read_bytes()
-
-
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(fraction=st.floats(0.0, 0.999))
-def test_truncated_zips_give_one_line_errors(tmp_path, archives, fraction):
-    fmu, ssp = archives
-    for content, reader, error in ((fmu, read_fmu_description, FmuError), (ssp, load_ssp, SspError)):
-        path = tmp_path / "cut.zip"
-        path.write_bytes(content[: int(len(content) * fraction)])
-        with pytest.raises(error) as raised:
-            result = reader(path)
-            if hasattr(result, "close"):
-                result.close()
-        assert len(str(raised.value).splitlines()) == 1
