@@ -129,7 +129,7 @@ def _band(t_ref: np.ndarray, y_ref: np.ndarray, num: int, dx: int = 20, dy: floa
     (scipy would double ``check``'s memory): the reference resampled to ``num`` points,
     a moving min/max over ``dx`` samples, widened by ``dy`` of its range.  The times of
     a reference increase strictly (the reader refuses others), so fmpy's nudging of
-    repeated times has nothing to do; tests/test_check_streaming.py compares the two."""
+    repeated times has nothing to do; tests/unit/test_check_streaming.py compares the two."""
     from numpy.lib.stride_tricks import sliding_window_view
 
     t_band = np.linspace(start=t_ref[0], stop=t_ref[-1], num=num)

@@ -48,21 +48,27 @@ def tier_of(path: Path) -> str | None:
     return parts[0] if len(parts) > 1 and parts[0] in TIERS else None
 
 
+def tier_problem(path: Path, nodeid: str, fixtures: set[str], markers: set[str]) -> str | None:
+    """Why a test is not where its tier says (one line), or None."""
+    tier = tier_of(path)
+    if tier is None:
+        return f"{nodeid.split('::')[0]}: a test file lives in one of the tier folders tests/{{{','.join(TIERS)}}}"
+    if extra := sorted((markers & TIER_MARKERS) - set(TIERS[tier])):
+        return f"{nodeid}: marked {', '.join(extra)} by hand, which tests/{tier} is not: move it to its tier's folder"
+    if tier == "unit" and (building := sorted(BUILDING_FIXTURES & fixtures)):
+        return (f"{nodeid}: a unit test uses {', '.join(building)}, which builds FMUs: "
+                "move it to tests/fmu or tests/integration")
+    return None
+
+
 def pytest_collection_modifyitems(items) -> None:
-    problems = []
+    problems = {}
     for item in items:
-        tier = tier_of(item.path)
-        if tier is None:
-            problems.append(f"{item.nodeid}: a test lives in one of the tier folders tests/{{{','.join(TIERS)}}}")
+        markers = {mark.name for mark in item.iter_markers()}
+        if problem := tier_problem(item.path, item.nodeid, set(item.fixturenames), markers):
+            problems.setdefault(problem, None)
             continue
-        by_hand = {mark.name for mark in item.iter_markers()} & TIER_MARKERS
-        if by_hand - set(TIERS[tier]):
-            problems.append(f"{item.nodeid}: marked {', '.join(sorted(by_hand - set(TIERS[tier])))} by hand, which "
-                            f"tests/{tier} is not: move it to the folder of its tier")
-        if tier == "unit" and (building := sorted(BUILDING_FIXTURES & set(item.fixturenames))):
-            problems.append(f"{item.nodeid}: a unit test uses {', '.join(building)}, which builds FMUs: "
-                            "move it to tests/fmu or tests/integration")
-        for marker in TIERS[tier]:
+        for marker in TIERS[tier_of(item.path)]:
             item.add_marker(marker)
     if problems:
         raise pytest.UsageError("the test tiers (tests/conftest.py):\n" + "\n".join(problems))

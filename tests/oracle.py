@@ -2,7 +2,7 @@
 """Independent reference implementation (oracle) of the TORA / SSGFPT closed loop.
 
 Written from the design (docs/design.md) alone, without reading the project's code, to cross-check
-the FMU co-simulation (tests/test_closed_loop.py).  Implements sections 1-4 of
+the FMU co-simulation (tests/integration/test_closed_loop.py).  Implements sections 1-4 of
 the design as plain Python:
   * plant: exact TORA eq. (4), integrated over each communication interval with
     scipy's DOP853 (rtol 1e-12, atol 1e-14), inputs held constant (ZOH);

@@ -11,7 +11,7 @@ exits 1 if any mutant survives, 2 if a pattern is no longer found exactly once
     python tools/mutation_check.py                 # all mutants, the default tests
     python tools/mutation_check.py --list          # the mutants
     python tools/mutation_check.py --only eq2-sign --only rk-coefficient
-    python tools/mutation_check.py --tests tests/test_control_law.py
+    python tools/mutation_check.py --tests tests/unit/test_control_law.py
 
 Not part of the default test run: it takes a few minutes (each mutant is a pytest
 run, stopped at its first failure).
@@ -33,17 +33,17 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: The tests each mutant runs against, fast ones first (pytest stops at the first failure).
 DEFAULT_TESTS = (
-    "tests/test_control_law.py",
-    "tests/test_ssgfpt.py",
-    "tests/test_schedule.py",
-    "tests/test_tracking_and_models.py",
-    "tests/test_plant_physics.py",
-    "tests/test_csv_output.py",
-    "tests/test_closed_loop.py",
-    "tests/test_stepper.py",
-    "tests/test_step_control.py",
-    "tests/test_check_boundary.py",
-    "tests/test_claims_verdicts.py",
+    "tests/unit/test_control_law.py",
+    "tests/unit/test_ssgfpt.py",
+    "tests/unit/test_schedule.py",
+    "tests/unit/test_tracking_and_models.py",
+    "tests/unit/test_plant_physics.py",
+    "tests/integration/test_csv_output.py",
+    "tests/integration/test_closed_loop.py",
+    "tests/integration/test_stepper.py",
+    "tests/unit/test_step_control.py",
+    "tests/unit/test_check_boundary.py",
+    "tests/unit/test_claims_verdicts.py",
 )
 
 
@@ -52,14 +52,11 @@ def leading(test: str) -> tuple[str, ...]:
     return (test, *(t for t in DEFAULT_TESTS if t != test))
 
 
-STEP_CONTROL_TESTS = leading("tests/test_step_control.py")
+STEP_CONTROL_TESTS = leading("tests/unit/test_step_control.py")
 #: The C plant against the Python one at coarse steps (builds the FMUs: ~20 s a run).
-NATIVE_TESTS = ("tests/test_native_bit_identity.py",)
-#: The journal's unit tests (the module's sweep tests build the FMUs).
-JOURNAL_TESTS = (
-    "tests/test_sweep_resume.py::test_an_ok_row_wins_over_failed_rows_in_either_order",
-    "tests/test_sweep_resume.py::test_a_torn_ok_line_does_not_count_as_ok",
-)
+NATIVE_TESTS = ("tests/fmu/test_native_bit_identity.py",)
+#: The journal's unit tests (its sweeps on built FMUs: tests/integration/test_sweep_resume_runs.py).
+JOURNAL_TESTS = ("tests/unit/test_sweep_resume.py",)
 
 
 @dataclass(frozen=True)
@@ -159,17 +156,17 @@ MUTANTS = (
            "the phase by a modulo that disagrees with the tolerant turn count"),
     Mutant("check-boundary", "orchestrator/check.py",
            "return self.max_error <= self.tolerance and", "return self.max_error < self.tolerance and",
-           "an error of exactly the tolerance fails check", leading("tests/test_check_boundary.py")),
+           "an error of exactly the tolerance fails check", leading("tests/unit/test_check_boundary.py")),
     Mutant("check-rtol-scale", "orchestrator/check.py",
            "tolerance = atol + rtol * float(np.max(np.abs(y_ref)))", "tolerance = atol + rtol * float(np.max(y_ref))",
-           "rtol scaled by max(reference), not max|reference|", leading("tests/test_check_boundary.py")),
+           "rtol scaled by max(reference), not max|reference|", leading("tests/unit/test_check_boundary.py")),
     Mutant("claim-vicinity-inverted", "orchestrator/tora/claims.py",
            '"holds": all(ad < na for na, ad in whole.values()),', '"holds": all(ad > na for na, ad in whole.values()),',
-           "the vicinity claim holds when adaptivity makes the RMS worse", leading("tests/test_claims_verdicts.py")),
+           "the vicinity claim holds when adaptivity makes the RMS worse", leading("tests/unit/test_claims_verdicts.py")),
     Mutant("claim-tenfold-boundary", "orchestrator/tora/claims.py",
            '"holds": all(ratio >= TEN for ratio in ratios.values()),',
            '"holds": all(ratio > TEN for ratio in ratios.values()),',
-           "exactly tenfold smaller slot-end errors no longer count as tenfold", leading("tests/test_claims_verdicts.py")),
+           "exactly tenfold smaller slot-end errors no longer count as tenfold", leading("tests/unit/test_claims_verdicts.py")),
     Mutant("journal-first-row-wins", "orchestrator/tora/sweep/journal.py",
            'elif row.get("status") == "ok" or rows.get(row["key"], {}).get("status") != "ok":',
            'elif row["key"] not in rows:',

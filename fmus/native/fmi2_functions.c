@@ -5,7 +5,7 @@
  * Model Exchange and co-simulation); every function checks it before anything else,
  * and a call in a mode the table forbids returns fmi2Error with one log line,
  * "<function> must not be called in <mode>", and leaves the mode as it was.
- * tests/test_native_modes.py drives every call in every mode against this table.
+ * tests/fmu/test_native_modes.py drives every call in every mode against this table.
  */
 
 #include <stdio.h>

@@ -38,7 +38,7 @@
  *     "file://" and decodes only "%20" (PySlaveInstance.cpp,
  *     CppfmuInstantiateSlave), and a folder without its slavemodule.txt crashes
  *     the host (a segmentation fault on the constructor's error path, observed in
- *     tests/test_native_hosts.py), so "file:/path", "file://localhost/path", a
+ *     tests/fmu/test_native_hosts.py), so "file:/path", "file://localhost/path", a
  *     "%23" or a wrong folder would each crash it.  A folder whose path holds a
  *     literal "%20" cannot be written so that pythonfmu reads it back, nor can a
  *     non-ASCII one in a host with the C locale (the embedded interpreter decodes

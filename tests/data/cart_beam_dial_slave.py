@@ -2,7 +2,7 @@
 code), other variable names, optionally without accelerations.
 
 The dynamics module ships as ``cbd_dynamics`` (a copy of the project's physics under
-another name); the build in tests/test_swapping.py writes WITH_ACCELERATIONS below.
+another name); the build in tests/integration/test_swapping.py writes WITH_ACCELERATIONS below.
 """
 
 from cbd_dynamics import DormandPrince45, ToraDynamics

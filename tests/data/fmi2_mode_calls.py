@@ -1,4 +1,4 @@
-"""Child process of tests/test_fmi2_modes.py: every FMI 2.0 co-simulation call in every
+"""Child process of tests/fmu/test_fmi2_modes.py: every FMI 2.0 co-simulation call in every
 mode a synchronous slave can be brought to, each on a fresh instance of the FMU.
 
     python fmi2_mode_calls.py UNPACKED_FMU_FOLDER MODE [MODE ...]

@@ -1,6 +1,6 @@
 /*
  * Every FMI 2.0 call in every reachable mode, each in a child process of its own
- * (so that a crash is a result, not a dead test run): for tests/test_native_modes.py.
+ * (so that a crash is a result, not a dead test run): for tests/fmu/test_native_modes.py.
  *
  *   mode_host_fmi2 LIBRARY GUID cs|me N_STATES [INPUT_VR ...]
  *   mode_host_fmi2 --calls

@@ -1,6 +1,6 @@
 /*
  * Every FMI 3.0 call in every reachable mode, each in a child process of its own (a
- * crash is a result, not a dead test run): for tests/test_native_modes.py.
+ * crash is a result, not a dead test run): for tests/fmu/test_native_modes.py.
  *
  *   mode_host_fmi3 LIBRARY TOKEN cs|me N_STATES [INPUT_VR ...]
  *   mode_host_fmi3 --calls

@@ -21,7 +21,7 @@ from tests.paths import DATA
 
 PYTHONFMU_MODELS = ["ToraPlant", "SsgfptController", "CompromiseController"]
 MODES = ["instantiated", "initialization", "step", "terminated", "error"]
-#: Where the standard allows each co-simulation call (the table of tests/test_native_modes.py,
+#: Where the standard allows each co-simulation call (the table of tests/fmu/test_native_modes.py,
 #: written from the specification), in the modes a synchronous slave reaches: no step in
 #: progress, and a failed step is fmi2Error, so "step failed" does not occur.
 ALLOWED = {call: modes & set(MODES) for call, (modes, interfaces) in STANDARD.items() if "cs" in interfaces}

@@ -1,5 +1,5 @@
 """Each claim's verdict on made-up metrics, on both sides of and at its threshold
-(the unit tier; tests/test_reproduction_claims.py recomputes them from real runs)."""
+(the unit tier; tests/reproduction/test_reproduction_claims.py recomputes them from real runs)."""
 
 from __future__ import annotations
 

@@ -68,4 +68,4 @@ def test_ci_uses_virtual_environments_of_its_own():
     assert "rm -rf .venv" not in script and 'venv="$(mktemp -d' in script and 'floor="$(mktemp -d' in script
     assert "trap 'rm -rf \"$venv\" \"$floor\"' EXIT" in script
     assert "pip install '.[test]' && ruff check . && python -m pytest" in script
-    assert "pip install -c \"$floor/constraints.txt\" '.[test-core]'" in script and 'pytest -m "not integration"' in script
+    assert "pip install -c \"$floor/constraints.txt\" '.[test-core]'" in script and "python -m pytest tests/unit)" in script

@@ -1,22 +1,38 @@
 """The house rules that keep the code readable: a generic core that imports nothing
 of the application, no import circles (lazy imports inside functions included),
-modules small enough to read in one sitting."""
+modules small enough to read in one sitting.
+
+Every list these checks walk is read from the tree, never kept here by hand: the
+shipped packages from pyproject.toml, the core from the files in orchestrator/, the
+application from everything else that ships, the files to measure from git."""
 
 from __future__ import annotations
 
 import ast
 import re
+import subprocess
+import tomllib
 from pathlib import Path
 
 import pytest
 
 from tests.paths import ROOT
 
-PACKAGES = ("controller", "fmus", "orchestrator")
-#: The application: the controller, the FMUs, the TORA sub-package and the API facade
-#: that re-exports it.  Everything else in orchestrator/ is the generic core.
-APPLICATION = ("controller", "fmus", "orchestrator.tora", "orchestrator.api")
+#: The package whose own files are the generic core (docs/design.md, "Layers"); its
+#: sub-packages (orchestrator/tora) and the other shipped packages are the application.
+CORE_PACKAGE = "orchestrator"
 MAX_LINES = 600
+SOURCE_SUFFIXES = (".py", ".c", ".h")
+
+
+def _shipped_packages() -> list[str]:
+    """The top-level packages pyproject.toml ships (controller, fmus, orchestrator)."""
+    with open(ROOT / "pyproject.toml", "rb") as handle:
+        include = tomllib.load(handle)["tool"]["setuptools"]["packages"]["find"]["include"]
+    return sorted({name.split(".")[0] for name in include})
+
+
+PACKAGES = tuple(_shipped_packages())
 
 
 def _modules() -> dict[str, Path]:
@@ -29,6 +45,31 @@ def _modules() -> dict[str, Path]:
             if all(part.isidentifier() for part in parts):  # FMU folders are not packages
                 found[".".join(parts)] = path
     return found
+
+
+def _is_facade(path: Path) -> bool:
+    """A module that only re-exports another (docstring, relative imports, __all__):
+    orchestrator/api.py, kept at its path for the users of the application's API."""
+    body = ast.parse(path.read_text()).body
+    return bool(body) and all(
+        (isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant))
+        or (isinstance(node, ast.ImportFrom) and node.level > 0 and node.module)
+        or (isinstance(node, ast.Assign) and [ast.unparse(t) for t in node.targets] == ["__all__"])
+        for node in body
+    ) and any(isinstance(node, ast.ImportFrom) for node in body)
+
+
+def _core_paths() -> dict[str, Path]:
+    """The core: the package's own files (orchestrator/*.py), less the facades."""
+    return {name: path for name, path in _modules().items()
+            if path.parent == ROOT / CORE_PACKAGE and not _is_facade(path)}
+
+
+def _application(modules) -> set[str]:
+    """Everything shipped that is not the core: the other packages, the core package's
+    sub-packages (orchestrator/tora) and the facades over them."""
+    core = set(_core_paths())
+    return {m for m in modules if m not in core}
 
 
 def _imports(name: str, path: Path, known: set[str]) -> set[str]:
@@ -60,21 +101,30 @@ def graph() -> dict[str, set[str]]:
     return {name: _imports(name, path, set(modules)) for name, path in modules.items()}
 
 
-def _core(modules) -> set[str]:
-    """orchestrator and its modules, less the application's."""
-    return {m for m in modules if (m == "orchestrator" or m.startswith("orchestrator."))
-            and not any(m == a or m.startswith(a + ".") for a in APPLICATION)}
+def test_the_core_and_the_application_are_read_from_the_tree(graph):
+    core, application = set(_core_paths()), _application(graph)
+    # every file of orchestrator/ but the facade is core (the modules issue 23 found
+    # missing from a hand-kept list among them), and every sub-package is application
+    expected = {f"{CORE_PACKAGE}.{p.stem}" for p in (ROOT / CORE_PACKAGE).glob("*.py") if p.stem != "__init__"}
+    assert core | {CORE_PACKAGE} >= expected - {f"{CORE_PACKAGE}.api"}
+    assert {"orchestrator.archives", "orchestrator.binaries", "orchestrator.csvfile", "orchestrator.collection"} <= core
+    assert "orchestrator.api" in application and "orchestrator.tora.cli" in application
+    assert {"controller", "fmus"} <= {m.split(".")[0] for m in application}
+    assert not core & application
 
 
 def test_the_core_never_imports_the_application(graph):
-    core = _core(graph)
-    assert {"orchestrator.master", "orchestrator.fmu_slave", "orchestrator.ssp"} <= core
-    offending = {
-        module: sorted(t for t in targets if t.startswith(APPLICATION))
-        for module, targets in graph.items()
-        if module in core
-    }
+    core, application = set(_core_paths()), _application(graph)
+    offending = {module: sorted(graph[module] & application) for module in core}
     assert not any(offending.values()), offending
+
+
+def test_a_facade_is_told_from_a_module_that_does_work(tmp_path):
+    facade, worker = tmp_path / "facade.py", tmp_path / "worker.py"
+    facade.write_text('"""Doc."""\nfrom .tora.api import simulate\n__all__ = ["simulate"]\n')
+    worker.write_text('"""Doc."""\nfrom .tora.api import simulate\n__all__ = ["simulate"]\nLIMIT = 3\n')
+    assert _is_facade(facade) and not _is_facade(worker)
+    assert _is_facade(ROOT / CORE_PACKAGE / "api.py")
 
 
 def test_there_are_no_import_circles(graph):
@@ -100,9 +150,37 @@ def test_there_are_no_import_circles(graph):
     assert not circles, circles
 
 
-def test_no_module_is_longer_than_one_sitting():
-    long = {str(p.relative_to(ROOT)): n for p in _modules().values() if (n := len(p.read_text().splitlines())) > MAX_LINES}
-    assert not long, long
+def _source_files() -> list[Path]:
+    """Every Python and C file of the project: the files git tracks or would (the checkout CI and
+    developers run in), else every file below the project's top-level folders."""
+    listed = subprocess.run(["git", "-C", str(ROOT), "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+                            capture_output=True)
+    if listed.returncode == 0 and listed.stdout:
+        files = [ROOT / name for name in listed.stdout.decode().split("\0") if name]
+    else:
+        files = [p for p in ROOT.rglob("*") if not any(part.startswith(".") or part in ("build", "results")
+                                                       or part.endswith(".egg-info") for part in p.relative_to(ROOT).parts)]
+    return sorted(p for p in files if p.suffix in SOURCE_SUFFIXES and p.is_file())
+
+
+def _too_long(paths, base: Path = ROOT) -> dict[str, int]:
+    return {str(p.relative_to(base)): n for p in paths if (n := len(p.read_text().splitlines())) > MAX_LINES}
+
+
+def test_no_file_is_longer_than_one_sitting():
+    """Python and C alike: the packages, the tests and their C hosts, tools, benchmarks."""
+    files = _source_files()
+    folders = {p.relative_to(ROOT).parts[0] for p in files}
+    assert {*PACKAGES, "tests", "tools"} <= folders, folders
+    assert any(p.suffix == ".c" and p.parts[-3:-1] == ("tests", "data") for p in files)
+    assert not (long := _too_long(files)), long
+
+
+def test_a_file_over_the_limit_is_found(tmp_path):
+    long, short = tmp_path / "long.c", tmp_path / "short.py"
+    long.write_text("int x;\n" * (MAX_LINES + 1))
+    short.write_text("x = 1\n" * MAX_LINES)
+    assert _too_long([long, short], tmp_path) == {"long.c": MAX_LINES + 1}
 
 
 # -- C -------------------------------------------------------------------------------------
@@ -131,17 +209,11 @@ def _includes(path: Path) -> list[str]:
     return re.findall(r'^\s*#\s*include\s+"([^"]+)"', path.read_text(), flags=re.MULTILINE)
 
 
-def test_no_c_file_is_longer_than_one_sitting():
-    assert _c_files(), "no C files found"
-    long = {str(p.relative_to(ROOT)): n for p in _c_files() if (n := len(p.read_text().splitlines())) > MAX_LINES}
-    assert not long, long
-
-
 def test_the_native_c_includes_follow_the_layers():
     native = [p for p in _c_files() if p.parent.name == "native" or p.parent.name.endswith("Native")]
     unknown = [p.name for p in native if p.parent.name == "native" and not GLUE.search(p.name)
                and C_HEADER_OF_SOURCE.get(p.name, p.name) not in C_LAYER_OF_HEADER]
-    assert not unknown, f"give these files a layer in tests/test_layers.py: {unknown}"
+    assert not unknown, f"give these files a layer in tests/unit/test_layers.py (C_LAYER_OF_HEADER): {unknown}"
     assert len(native) >= 10, native
     offending = []
     for path in native:

@@ -3,7 +3,7 @@
 At the default 1 ms communication step every step is one accepted Dormand-Prince
 substep, so neither the error norm nor the step control changes any closed-loop
 number: these tests look at them directly (the unit tier), and
-tests/test_native_bit_identity.py compares them with the C plant at steps where
+tests/fmu/test_native_bit_identity.py compares them with the C plant at steps where
 substeps are rejected.
 """
 

@@ -11,7 +11,7 @@ only), so the forked workers load their FMUs themselves, as spawned ones would.
 Workers forked from a process in which a sweep had already run used to hang in their
 first worker-plugin call (distributed 2026.11); a local cluster's workers get no plugin
 since they read the system file from the sweep's scratch folder (see runner's
-``_share_system``), and every local cluster forks (tests/test_sweep.py runs several
+``_share_system``), and every local cluster forks (tests/integration/test_sweep.py runs several
 sweeps in one process).
 """
 

@@ -6,7 +6,7 @@ pyarrow writes the Parquet file, but pyarrow imports pandas as soon as it builds
 array from Python or numpy values (``pandas-shim.pxi``: every array constructor asks
 whether its input is a pandas object, which imports pandas if it is installed).  Its
 CSV reader does not, so the Parquet table is read by pyarrow from a CSV text of the
-rows with every column's type given.  tests/test_sweep_tables.py holds the premise
+rows with every column's type given.  tests/unit/test_sweep_tables.py holds the premise
 (pandas stays unimported) and the result (the CSV as ``DataFrame.to_csv(index=False)``
 writes it, the Parquet types as a DataFrame of the rows has them, values exact).
 """
