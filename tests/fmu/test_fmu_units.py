@@ -1,4 +1,5 @@
-"""The units in the built FMUs' model descriptions."""
+"""FMI 2.0 units in the FMUs (pythonfmu and native): UnitDefinitions and each Real's
+unit attribute, from the Python definitions, descriptions unchanged."""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
 """The command line keeps its promises: exit codes, one line without --debug, usage and
 "did you mean" for typos, nothing left in the temporary folder; check refuses damaged
-results; the default system lives in the user cache."""
+results; the default system lives in the user cache.  (The answers that need no FMU and no
+child process: tests/unit/test_cli_messages.py.)"""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
 """Inputs that stay inside their archives and within range: a system or FMU reads only
 from inside itself, archives have size limits, values are checked before they reach
-an FMU, damaged binaries are refused before they are loaded."""
+an FMU, damaged binaries are refused before they are loaded.  (Member names and integer
+parsing on their own: tests/unit/test_archive_members.py.)"""
 
 from __future__ import annotations
 

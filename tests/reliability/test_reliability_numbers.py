@@ -2,7 +2,8 @@
 ``1_0``, no Arabic-Indic or full-width digits, and an Integer is an integer literal
 (``2.0``, ``1e0`` and ``2.5`` are refused) at the command line, in an SSP's bindings and
 through the Python API; ``--unconnected`` takes only a connected input; an FMU's own
-reason for refusing fmi2Instantiate (a wrong GUID) reaches the one-line error."""
+reason for refusing fmi2Instantiate (a wrong GUID) reaches the one-line error.  (The
+grammar on its own: tests/unit/test_number_grammar.py.)"""
 
 from __future__ import annotations
 

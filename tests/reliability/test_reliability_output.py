@@ -1,5 +1,6 @@
 """Outputs that cannot be corrupted: whole lines under SIGKILL, one writer per file,
-disk full as one line, no leaked descriptor."""
+disk full as one line, no leaked descriptor (the writer's cases that need no child
+process or mount: tests/unit/test_csv_writer.py)."""
 
 from __future__ import annotations
 

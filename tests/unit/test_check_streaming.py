@@ -1,7 +1,8 @@
-"""``check`` streams its result: memory stays small for a file of any size, a file that
-is no result is named for what it is (compressed, binary, no rows, empty), streaming in
-small blocks gives the report that whole files give, and the strict tolerance
-atol + rtol * max|reference| holds at exactly its value and fails just past it."""
+"""``check`` streams its result (memory stays small for a file of any size:
+tests/reliability/test_check_large_files.py), a file that is no result is named for
+what it is (compressed, binary, no rows, empty), streaming in small blocks gives the
+report that whole files give, and the strict tolerance atol + rtol * max|reference|
+holds at exactly its value and fails just past it."""
 
 from __future__ import annotations
 

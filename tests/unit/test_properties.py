@@ -1,5 +1,6 @@
 """Property tests: random valid inputs never crash the plant, the controller or the
-file readers; the SSGFPT iteration converges from anywhere."""
+file readers; the SSGFPT iteration converges from anywhere.  (Truncated archives of the
+built FMUs: tests/reliability/test_truncated_archives.py.)"""
 
 import math
 

@@ -1,5 +1,5 @@
-"""FMI 2.0 units in the FMUs (pythonfmu and native): UnitDefinitions and each Real's
-unit attribute, from the Python definitions, descriptions unchanged."""
+"""FMI 2.0 units (fmus/units.py): each unit's base exponents are what its name spells.
+In the built FMUs: tests/fmu/test_fmu_units.py."""
 
 from __future__ import annotations
 
