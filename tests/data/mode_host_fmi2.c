@@ -1,6 +1,6 @@
 /*
  * Every FMI 2.0 call in every reachable mode, each in a child process of its own
- * (so that a crash is a result, not a dead test run): for tests/test_native_modes.py;
+ * (so that a crash is a result, not a dead test run): for tests/fmu/test_native_modes.py;
  * the command line and the loop are mode_host.h's.
  *
  * The mode is reached with the standard's calls; error mode (co-simulation) by an

@@ -1,6 +1,6 @@
 /*
  * Every FMI 3.0 call in every reachable mode, each in a child process of its own (a
- * crash is a result, not a dead test run): for tests/test_native_modes.py; the
+ * crash is a result, not a dead test run): for tests/fmu/test_native_modes.py; the
  * command line and the loop are mode_host.h's.
  *
  * Error mode (co-simulation): an fmi3DoStep with every Float64 input NaN.  Every call

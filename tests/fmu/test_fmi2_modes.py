@@ -13,16 +13,15 @@ import os
 import subprocess
 import sys
 import zipfile
-from pathlib import Path
 
 import pytest
 
-from tests.test_native_modes import STANDARD
+from tests.fmi_standard import STANDARD
+from tests.paths import DATA
 
-DATA = Path(__file__).resolve().parent / "data"
 PYTHONFMU_MODELS = ["ToraPlant", "SsgfptController", "CompromiseController"]
 MODES = ["instantiated", "initialization", "step", "terminated", "error"]
-#: Where the standard allows each co-simulation call (the table of tests/test_native_modes.py,
+#: Where the standard allows each co-simulation call (the table of tests/fmu/test_native_modes.py,
 #: written from the specification), in the modes a synchronous slave reaches: no step in
 #: progress, and a failed step is fmi2Error, so "step failed" does not occur.
 ALLOWED = {call: modes & set(MODES) for call, (modes, interfaces) in STANDARD.items() if "cs" in interfaces}

@@ -13,8 +13,8 @@ import pytest
 
 from orchestrator import environment
 from orchestrator.tora import renamed_environment
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 CORE = ROOT / "orchestrator"
 #: The package's two doors: its docstring says where the application lives, and
 #: orchestrator.api is the application's Python API, kept at that path for its users.
