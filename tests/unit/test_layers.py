@@ -107,7 +107,7 @@ def test_the_core_and_the_application_are_read_from_the_tree(graph):
     # missing from a hand-kept list among them), and every sub-package is application
     expected = {f"{CORE_PACKAGE}.{p.stem}" for p in (ROOT / CORE_PACKAGE).glob("*.py") if p.stem != "__init__"}
     assert core | {CORE_PACKAGE} >= expected - {f"{CORE_PACKAGE}.api"}
-    assert {"orchestrator.archives", "orchestrator.binaries", "orchestrator.csvfile", "orchestrator.collection"} <= core
+    assert {"orchestrator.archives", "orchestrator.binaries", "orchestrator.csvfile", "orchestrator.startup_gc"} <= core
     assert "orchestrator.api" in application and "orchestrator.tora.cli" in application
     assert {"controller", "fmus"} <= {m.split(".")[0] for m in application}
     assert not core & application
