@@ -76,6 +76,11 @@ RECIPES: dict[str, FmuRecipe] = {
         "compromisecontroller",
         packages={"compromisecontroller_law": CONTROLLER_PACKAGE},
     ),
+    "ToraSensor": FmuRecipe(
+        "ToraSensor",
+        "torasensor",
+        modules=("torasensor_model.py",),
+    ),
 }
 
 
@@ -137,10 +142,13 @@ def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
             # was seen to end the process with SIGINT after its clean exit.
             with signals_deferred():
                 FmuBuilder.build_FMU(script, dest=raw, project_files=project_files, **recipe.options)
-            # The builder imported the staged slave module: its tables give the units.
-            units = units_of_slave_module(sys.modules[recipe.slave_module.stem])
+            # The builder imported the staged slave module: its tables give the units
+            # (and, for a feedthrough FMU, its outputs' dependencies).
+            slave_module = sys.modules[recipe.slave_module.stem]
+            units = units_of_slave_module(slave_module)
+            dependencies = getattr(slave_module, "OUTPUT_DEPENDENCIES", None)
             target = out_dir / f"{recipe.model_name}.fmu"
-            _post_process(raw, target, recipe, units)
+            _post_process(raw, target, recipe, units, dependencies)
     finally:
         # pythonfmu imports the slave script into this process and leaves its folder
         # on sys.path; a stale module would shadow the FMU's own copy later on.
@@ -151,17 +159,19 @@ def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
     return target
 
 
-def _post_process(raw: Path, target: Path, recipe: FmuRecipe, units: dict[str, str]) -> None:
+def _post_process(raw: Path, target: Path, recipe: FmuRecipe, units: dict[str, str],
+                  dependencies: dict[str, tuple[str, ...]] | None = None) -> None:
     partial = target.with_suffix(".fmu.part")
     try:
-        _write_archive(raw, partial, recipe, units)
+        _write_archive(raw, partial, recipe, units, dependencies)
         partial.replace(target)
     except BaseException:  # an interrupted build leaves no part file
         partial.unlink(missing_ok=True)
         raise
 
 
-def _write_archive(raw: Path, partial: Path, recipe: FmuRecipe, units: dict[str, str]) -> None:
+def _write_archive(raw: Path, partial: Path, recipe: FmuRecipe, units: dict[str, str],
+                   dependencies: dict[str, tuple[str, ...]] | None = None) -> None:
     # Level 1: nearly the size of the default level at a fifth of the time (the
     # reference CSVs are most of the bytes).
     with zipfile.ZipFile(raw) as source, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as sink:
@@ -169,7 +179,7 @@ def _write_archive(raw: Path, partial: Path, recipe: FmuRecipe, units: dict[str,
             data = source.read(item)
             name = compat.private_resource_name(item.filename, recipe.prefix)
             if name == "modelDescription.xml":
-                sink.writestr(name, add_units(compat.complete_model_structure(data), units))
+                sink.writestr(name, add_units(compat.complete_model_structure(data, dependencies), units))
             elif name.startswith("binaries/"):
                 guid = compat.model_guid(source.read("modelDescription.xml"))
                 entries = compat.platform_binaries(name, data, recipe.model_name, guid) if name.endswith(".so") else {}

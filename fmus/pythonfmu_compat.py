@@ -170,12 +170,15 @@ def private_resource_name(name: str, prefix: str) -> str:
     return f"resources/{prefix}_pythonfmu/{name[len(public):]}" if name.startswith(public) else name
 
 
-def complete_model_structure(xml: bytes) -> bytes:
+def complete_model_structure(xml: bytes, dependencies: dict[str, tuple[str, ...]] | None = None) -> bytes:
     """Add ModelStructure/InitialUnknowns: outputs not 'exact' and calculated parameters.
 
     pythonfmu's builder (``pythonfmu/fmi2slave.py``, ``to_xml``) writes Outputs but
     never InitialUnknowns, which FMI 2.0 (section 2.2.8) requires for a co-simulation
     FMU; ``fmpy validate`` reports it.  No dependencies attribute means 'depends on all'.
+    ``dependencies`` (output name -> the inputs it depends on) declares a direct
+    feedthrough FMU's Outputs explicitly, which pythonfmu cannot write either: each
+    listed output gets ``dependencies`` and ``dependenciesKind="dependent"``.
     """
     root = ElementTree.fromstring(xml)
     variables = root.find("ModelVariables").findall("ScalarVariable")
@@ -188,11 +191,25 @@ def complete_model_structure(xml: bytes) -> bytes:
     structure = root.find("ModelStructure")
     for old in structure.findall("InitialUnknowns"):
         structure.remove(old)
+    if dependencies:
+        _declare_dependencies(structure, variables, dependencies)
     if unknowns:
         initial = ElementTree.SubElement(structure, "InitialUnknowns")
         for index in unknowns:
             ElementTree.SubElement(initial, "Unknown", index=str(index))
     return pretty_xml(root)
+
+
+def _declare_dependencies(structure: ElementTree.Element, variables: list, dependencies: dict) -> None:
+    index = {variable.get("name"): position for position, variable in enumerate(variables, start=1)}
+    outputs = structure.find("Outputs")
+    listed = {} if outputs is None else {unknown.get("index"): unknown for unknown in outputs.findall("Unknown")}
+    for output, inputs in dependencies.items():
+        unknown = listed.get(str(index.get(output)))
+        if unknown is None or any(name not in index for name in inputs):
+            raise FmuBuildError(f"dependencies of {output!r}: no such output, or an unknown input in {inputs!r}")
+        unknown.set("dependencies", " ".join(str(index[name]) for name in inputs))
+        unknown.set("dependenciesKind", " ".join("dependent" for _ in inputs))
 
 
 def dynamic_symbol(binary: bytes, symbol: bytes) -> tuple[int, int] | None:

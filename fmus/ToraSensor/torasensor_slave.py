@@ -1,0 +1,129 @@
+"""ToraSensor: noise, bias, quantization, delay and low-pass on the nine TORA signals,
+as an FMI 2.0 co-simulation slave with direct feedthrough.
+
+A thin shell: the sensor is in torasensor_model.  Outputs are evaluated when read,
+from the inputs set at the current communication point; fmi2DoStep commits the point.
+"""
+
+import math
+
+from torasensor_model import INPUT_SIGNALS, OUTPUT_DEPENDENCIES, OUTPUT_SIGNALS, Sensor, SensorParameters  # noqa: F401
+from torasensor_support import (
+    CommunicationGrid,
+    DefaultExperiment,
+    FastRealAccess,
+    Fmi2Causality,
+    Fmi2Slave,
+    Fmi2Status,
+    Fmi2Variability,
+    Real,
+    capture_state,
+    current_parameters,
+    refuse,
+    register_parameters,
+    register_signals,
+    report,
+    restore_variables,
+)
+
+INPUTS = [(name, Real, text, unit, start) for name, text, unit, start in INPUT_SIGNALS]
+OUTPUTS = [(name, Real, text, unit, 0.0) for name, text, unit in OUTPUT_SIGNALS]
+INPUT_NAMES = tuple(name for name, *_ in INPUTS)
+OUTPUT_NAMES = tuple(name for name, *_ in OUTPUTS)
+
+
+class ToraSensor(FastRealAccess, Fmi2Slave):
+    """True q, q', q'' in; what a sensor with noise, bias, quantization, delay and low-pass reads out."""
+
+    author = "tora-cosim"
+    description = "Sensor for the TORA signals: delay, bias, Gaussian noise (seeded), quantization, low-pass"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=0.001)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        register_parameters(self, SensorParameters, setter_hook=None)
+        register_signals(self, Fmi2Causality.input, INPUTS)
+        register_signals(self, Fmi2Causality.output, OUTPUTS, variability=Fmi2Variability.discrete)
+        self.prepare_real_access()
+        self._input_references = {vr for vr, v in self.vars.items() if v.name in INPUT_NAMES}
+        self._sensor = None
+        self._evaluated = False  # the outputs reflect the inputs set at this point
+        self._grid = CommunicationGrid()
+
+    # -- initialization --------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._grid = CommunicationGrid(start_time)
+
+    def enter_initialization_mode(self):
+        self._sensor = None
+
+    def exit_initialization_mode(self):
+        params = current_parameters(self, SensorParameters)
+        problems = params.problems()
+        if problems:
+            refuse(self, "; ".join(problems))
+        self._sensor = Sensor(params)
+        self._evaluated = False
+
+    def running(self):
+        return self._sensor is not None
+
+    # -- direct feedthrough ---------------------------------------------------------------
+    def _inputs(self):
+        return [getattr(self, name) for name in INPUT_NAMES]
+
+    def _evaluate(self):
+        """Point n's outputs from the inputs set now (before initialization ends: those of
+        a sensor made from the current parameters, if they are valid)."""
+        sensor = self._sensor
+        if sensor is None:
+            params = current_parameters(self, SensorParameters)
+            if params.problems():
+                return
+            sensor = Sensor(params)
+        for name, value in zip(OUTPUT_NAMES, sensor.outputs(self._inputs())):
+            setattr(self, name, value)
+        self._evaluated = self._sensor is not None
+
+    def get_real(self, vrs):
+        if not self._evaluated:
+            self._evaluate()
+        return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        if self._evaluated and not self._input_references.isdisjoint(vrs):
+            self._evaluated = False
+
+    # -- stepping ------------------------------------------------------------------------
+    def do_step(self, current_time, step_size):
+        inputs = self._inputs()
+        for name, value in zip(INPUT_NAMES, inputs):
+            if not math.isfinite(value):
+                report(self, f"input {name} = {value!r} is not finite at t = {current_time!r}", Fmi2Status.error)
+                return False
+        step = self._grid.snap(current_time, step_size)[1]
+        if not self._evaluated:
+            self._evaluate()
+        self._sensor.commit(inputs, [getattr(self, name) for name in OUTPUT_NAMES], step)
+        self._evaluated = False
+        return True
+
+    # -- FMU state (canGetAndSetFMUstate, canSerializeFMUstate) ------------------------
+    def _get_fmu_state(self):
+        internal = None
+        if self._sensor is not None:
+            internal = {"sensor": self._sensor.snapshot(), "evaluated": self._evaluated,
+                        "grid": self._grid.snapshot()}
+        return capture_state(self, internal)
+
+    def _set_fmu_state(self, state):
+        internal = restore_variables(self, state)
+        if internal is None:  # a state saved before initialization ended
+            self._sensor = None
+            self._evaluated = False
+            return
+        self._sensor = Sensor(current_parameters(self, SensorParameters))
+        self._sensor.restore(internal["sensor"])
+        self._evaluated = internal["evaluated"]
+        self._grid.restore(internal["grid"])
