@@ -87,17 +87,20 @@ RECIPES: dict[str, FmuRecipe] = {
 def build_all(out_dir: Path, native: bool = True) -> dict[str, Path]:
     """Build every FMU of the project into out_dir; returns model name -> path.
 
-    The native FMUs (ToraPlantNative.fmu, SsgfptControllerNative.fmu: C) need a C
-    compiler; without one they are left out with a warning, since nothing else
-    depends on them.
+    The native FMUs (ToraPlantNative.fmu, SsgfptControllerNative.fmu,
+    ToraSensorNative.fmu: C) need a C compiler; without one they are left out with a
+    warning, since nothing else depends on them.
     """
     from .native_build import CompilerNotFound, build_native_plant
     from .native_controller import MODEL_IDENTIFIER as NATIVE_CONTROLLER
     from .native_controller import build_native_controller
+    from .native_sensor import MODEL_IDENTIFIER as NATIVE_SENSOR
+    from .native_sensor import build_native_sensor
 
     built = {name: build_fmu(recipe, out_dir) for name, recipe in RECIPES.items()}
     if native:
-        for name, build in (("ToraPlantNative", build_native_plant), (NATIVE_CONTROLLER, build_native_controller)):
+        for name, build in (("ToraPlantNative", build_native_plant), (NATIVE_CONTROLLER, build_native_controller),
+                            (NATIVE_SENSOR, build_native_sensor)):
             try:
                 built[name] = build(Path(out_dir))
             except CompilerNotFound as error:

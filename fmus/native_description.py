@@ -142,20 +142,34 @@ def _fmi3_variables(root: ElementTree.Element, variables: list[dict], derivative
         ElementTree.SubElement(element, _FMI3_TYPES[v.get("type", "Real")], attributes)
 
 
-def _structure(root: ElementTree.Element, variables: list[dict], derivatives: dict[str, str], version: str) -> None:
+def _structure(root: ElementTree.Element, variables: list[dict], derivatives: dict[str, str], version: str,
+               dependencies: dict[str, tuple[str, ...]] | None = None) -> None:
+    """``dependencies`` (output -> inputs): a direct feedthrough FMU's outputs name
+    what they depend on (dependenciesKind "dependent"); without, 'depends on all'."""
     positions = structure(variables, derivatives)
+    dependencies = dependencies or {}
+    position = {v["name"]: i for i, v in enumerate(variables)}
     element = ElementTree.SubElement(root, "ModelStructure")
+
+    def declared(i: int, offset: int) -> dict[str, str]:
+        inputs = dependencies.get(variables[i]["name"])
+        if inputs is None:
+            return {}
+        return {"dependencies": " ".join(str(position[name] + offset) for name in inputs),
+                "dependenciesKind": " ".join("dependent" for _ in inputs)}
+
     if version == "2.0":
         for tag, key in (("Outputs", "outputs"), ("Derivatives", "derivatives"), ("InitialUnknowns", "initial")):
             if positions[key]:
                 parent = ElementTree.SubElement(element, tag)
                 for i in positions[key]:
-                    ElementTree.SubElement(parent, "Unknown", index=str(i + 1))
+                    ElementTree.SubElement(parent, "Unknown", index=str(i + 1),
+                                           **(declared(i, 1) if tag == "Outputs" else {}))
         return
     for tag, key in (("Output", "outputs"), ("ContinuousStateDerivative", "derivatives"),
                      ("InitialUnknown", "initial")):
         for i in positions[key]:
-            ElementTree.SubElement(element, tag, valueReference=str(i))
+            ElementTree.SubElement(element, tag, valueReference=str(i), **(declared(i, 0) if tag == "Output" else {}))
 
 
 def model_description(variables: list[dict], token: str, fmu: NativeFmu, version: str = "2.0") -> bytes:
@@ -168,7 +182,7 @@ def model_description(variables: list[dict], token: str, fmu: NativeFmu, version
         root.append(unit_definitions(units))
     _common_tail(root, fmu)
     (_fmi2_variables if version == "2.0" else _fmi3_variables)(root, variables, fmu.derivatives)
-    _structure(root, variables, fmu.derivatives, version)
+    _structure(root, variables, fmu.derivatives, version, getattr(fmu, "dependencies", None))
     ElementTree.indent(root, space="  ")
     xml = ('<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(root, encoding="unicode") + "\n")
     if version == "2.0":

@@ -1,6 +1,6 @@
 """The native FMUs for every FMI version: ``build/`` holds the FMI 2.0 ones (from
 fmus/build.py), ``build/fmi3/`` the FMI 3.0 co-simulation (and, for the plant, Model
-Exchange) variants of the same models, with the same names, variables and value
+Exchange) variants of the same models (plant, controller, sensor), with the same names, variables and value
 references, and the same reference sets (``extra/org.fmi-standard.fmi-ls-ref/``).
 
 The FMI 3.0 closed loop (``build/fmi3/ToraClosedLoopNative.fmu``, fmpy's container
@@ -16,6 +16,8 @@ from pathlib import Path
 from .native_build import FMU_FOLDER, MODEL_IDENTIFIER, build_native_plant
 from .native_controller import MODEL_IDENTIFIER as CONTROLLER_IDENTIFIER
 from .native_controller import build_native_controller
+from .native_sensor import MODEL_IDENTIFIER as SENSOR_IDENTIFIER
+from .native_sensor import build_native_sensor
 from .reference_sets import add_reference_sets
 
 __all__ = ["FMI3_FOLDER", "build_native_fmi3", "hold_inputs"]
@@ -25,11 +27,12 @@ FMI3_FOLDER = "fmi3"
 
 
 def build_native_fmi3(out_dir: Path, cc: str | None = None) -> dict[str, Path]:
-    """Build ToraPlantNative.fmu and SsgfptControllerNative.fmu for FMI 3.0 into
-    out_dir (e.g. build/fmi3/); returns model name -> path.  Raises
+    """Build ToraPlantNative.fmu, SsgfptControllerNative.fmu and ToraSensorNative.fmu
+    for FMI 3.0 into out_dir (e.g. build/fmi3/); returns model name -> path.  Raises
     fmus.native_build.CompilerNotFound without a C compiler."""
     built = {}
-    for name, build in ((MODEL_IDENTIFIER, build_native_plant), (CONTROLLER_IDENTIFIER, build_native_controller)):
+    for name, build in ((MODEL_IDENTIFIER, build_native_plant), (CONTROLLER_IDENTIFIER, build_native_controller),
+                        (SENSOR_IDENTIFIER, build_native_sensor)):
         built[name] = add_reference_sets(build(Path(out_dir), cc, version="3.0"), FMU_FOLDER / name)
     return built
 

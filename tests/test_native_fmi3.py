@@ -177,7 +177,8 @@ def test_fmu_state_get_set_and_serialize(fmi3, model, tmp_path):
 
 def test_every_fmi3_fmu_of_the_build_is_valid(built):
     fmus = sorted((built / "fmi3").glob("*.fmu"))
-    assert [p.name for p in fmus] == ["SsgfptControllerNative.fmu", "ToraClosedLoopNative.fmu", "ToraPlantNative.fmu"]
+    assert [p.name for p in fmus] == ["SsgfptControllerNative.fmu", "ToraClosedLoopNative.fmu", "ToraPlantNative.fmu",
+                                      "ToraSensorNative.fmu"]
     for fmu in fmus:
         assert validate_fmu(str(fmu)) == [], fmu.name
         assert read_model_description(str(fmu)).fmiVersion == "3.0"

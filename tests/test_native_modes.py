@@ -22,6 +22,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from fmus.native_build import COMMON_FOLDER, build_native_plant, find_compiler, fmpy_include_dir
 from fmus.native_controller import build_native_controller
+from fmus.native_sensor import build_native_sensor
 from tests.helpers import c_compiler
 
 # They build native FMUs: the integration tier (see tests/conftest.py).
@@ -134,7 +135,8 @@ GLUE_FILES = {"2.0": ("fmi2_functions.c", "FMI2_CALLS"), "3.0": ("fmi3_functions
 REACHED = {"cs": ["instantiated", "initialization", "step", "terminated", "error"],
            "me": ["instantiated", "initialization", "event", "continuous", "terminated"]}
 #: (FMU, interface) pairs: the plant offers both, the controller co-simulation only.
-INSTANCES = [("ToraPlantNative", "cs"), ("ToraPlantNative", "me"), ("SsgfptControllerNative", "cs")]
+INSTANCES = [("ToraPlantNative", "cs"), ("ToraPlantNative", "me"), ("SsgfptControllerNative", "cs"),
+             ("ToraSensorNative", "cs")]
 _TOKENS = {"INS": "instantiated", "INI": "initialization", "STP": "step", "TRM": "terminated", "ERR": "error",
            "EVT": "event", "CTS": "continuous"}
 
@@ -174,6 +176,7 @@ def fmus(tmp_path_factory) -> dict[tuple[str, str], Path]:
         out = tmp_path_factory.mktemp(f"native{version[0]}")
         built[version, "ToraPlantNative"] = build_native_plant(out, version=version)
         built[version, "SsgfptControllerNative"] = build_native_controller(out, version=version)
+        built[version, "ToraSensorNative"] = build_native_sensor(out, version=version)
     return built
 
 
@@ -251,7 +254,7 @@ def _changed(variable) -> object:
 
 
 @pytest.mark.parametrize("version", TABLES)
-@pytest.mark.parametrize("model", ["ToraPlantNative", "SsgfptControllerNative"])
+@pytest.mark.parametrize("model", ["ToraPlantNative", "SsgfptControllerNative", "ToraSensorNative"])
 def test_reset_restores_every_start_value(fmus, tmp_path, model, version):
     description = read_model_description(str(fmus[version, model]))
     folder = extract(str(fmus[version, model]), unzipdir=str(tmp_path))

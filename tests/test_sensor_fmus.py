@@ -18,13 +18,17 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, 
 from fmpy.validation import validate_fmu
 
 from fmus.build import RECIPES, build_fmu
+from fmus.native_sensor import build_native_sensor
+from tests.helpers import c_compiler
 from tests.test_sensor_model import NAMES, Sensor, SensorParameters
 
-pytestmark = [pytest.mark.integration, pytest.mark.fmu_build]
+# Only a machine without a compiler skips; with one, a failing compile fails the tests.
+pytestmark = [pytest.mark.integration, pytest.mark.fmu_build,
+              pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build ToraSensorNative.fmu")]
 
 INPUTS = list(NAMES)
 OUTPUTS = [f"{name}_measured" for name in NAMES]
-PYTHON = "ToraSensor"
+PYTHON, NATIVE = "ToraSensor", "ToraSensorNative"
 NOISY = dict(seed=7, sigma_q1=1e-3, sigma_dq2=0.01, sigma_ddq1=0.5, sigma_ddq3=0.1, bias_q3=0.002, quantum_q2=1e-4,
              quantum_ddq1=0.01, delay_dq1=3, delay_ddq2=1, tau_ddq2=0.01, tau_q1=0.005, bias_ddq2=-0.3)
 
@@ -32,8 +36,7 @@ NOISY = dict(seed=7, sigma_q1=1e-3, sigma_dq2=0.01, sigma_ddq1=0.5, sigma_ddq3=0
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("sensor")
-    built = {PYTHON: build_fmu(RECIPES[PYTHON], out)}
-    return built
+    return {PYTHON: build_fmu(RECIPES[PYTHON], out), NATIVE: build_native_sensor(out)}
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +133,7 @@ def model_rows(rows, values, h: float = 0.001) -> list[list[float]]:
     return out
 
 
-@pytest.fixture(params=["ToraSensor"])
+@pytest.fixture(params=[PYTHON, NATIVE])
 def model(request) -> str:
     return request.param
 
@@ -251,3 +254,30 @@ def test_a_fixed_parameter_is_refused_after_initialization(sensing, model):
     with pytest.raises(FMICallException):
         sensor.set_parameters(sigma_q1=1.0)
     assert sensor.errors()[:1] == ["sensor: sigma_q1 is a fixed parameter: it can only be set before initialization ends"]
+
+
+def test_python_and_native_give_the_same_bits_for_the_same_inputs(sensing):
+    """Both FMUs driven through fmpy with one input sequence, every feature on."""
+    rows = signal_rows(1500, seed=11)
+    runs = {}
+    for model in (PYTHON, NATIVE):
+        sensor = sensing(model, model)
+        sensor.initialize(**{**NOISY, "delay_q3": 1000, "quantum_ddq3": 0.05, "sigma_q2": 2e-5})
+        runs[model] = sensor.run(rows)
+    assert bits(runs[PYTHON]) == bits(runs[NATIVE])
+    assert any(a != b for a, b in zip(runs[NATIVE][10], rows[10]))  # the sensor did something
+
+
+def test_the_native_state_restores_into_another_instance(sensing):
+    rows = signal_rows(200, seed=3)
+    first = sensing(NATIVE, "first")
+    first.initialize(**NOISY)
+    first.run(rows[:90])
+    blob = first.fmu.serializeFMUstate(first.fmu.getFMUstate())
+    second = sensing(NATIVE, "second")
+    second.initialize(**NOISY)
+    state = second.fmu.deSerializeFMUstate(blob)
+    second.fmu.setFMUstate(state)
+    second.fmu.freeFMUstate(state)
+    second.n = first.n
+    assert bits(second.run(rows[90:])) == bits(first.run(rows[90:]))

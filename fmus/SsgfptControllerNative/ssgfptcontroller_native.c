@@ -578,4 +578,5 @@ const Model MODEL = {
     NULL,
     NULL,
     NULL,
+    NULL, /* no direct feedthrough: the outputs are those of the last step */
 };

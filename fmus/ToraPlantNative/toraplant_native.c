@@ -367,4 +367,5 @@ const Model MODEL = {
     NOMINALS,
     plant_set_states,
     plant_get_derivatives,
+    NULL, /* no direct feedthrough: the outputs are those of the last step */
 };

@@ -145,6 +145,7 @@ Status before_get(Instance *inst) {
     unsigned mode = inst->state->mode;
     if ((mode == MODE_INSTANTIATED || mode == MODE_INITIALIZATION) && MODEL.preview != NULL)
         return MODEL.preview(inst);
+    if ((mode == MODE_STEP || mode == MODE_TERMINATED) && MODEL.evaluate != NULL) return MODEL.evaluate(inst);
     if ((mode == MODE_EVENT || mode == MODE_CONTINUOUS) && MODEL.n_states > 0) {
         /* Model Exchange: the outputs follow the inputs set since the states were. */
         double x[64];

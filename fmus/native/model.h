@@ -149,6 +149,10 @@ typedef struct {
     const char *(*set_states)(Instance *inst, const double *x);
     /* dx at the current states and inputs: NULL, or the text of the failure. */
     const char *(*get_derivatives)(Instance *inst, double *dx);
+    /* Co-simulation with direct feedthrough: in step mode (and terminated), before
+     * values are read, compute the outputs from the inputs set at this communication
+     * point.  NULL: the outputs are those of the last step. */
+    Status (*evaluate)(Instance *inst);
 } Model;
 
 extern const Model MODEL; /* defined by the model's file */
