@@ -110,8 +110,10 @@ def test_build_writes_a_cross_check_repository_fmpy_finds_valid(tmp_path):
     repository = tmp_path / "xc"
     assert main(["build", "--out", str(tmp_path / "build"), "--cross-check", str(repository)]) == 0
     fmu_count, result_count, problems = validate_repo(str(repository))
-    assert problems == [] and fmu_count == len(REFERENCE_MODELS) and result_count == 0
-    for model in REFERENCE_MODELS:
+    # the sensors' sets need start values, which cross-check tools do not set: they stay out
+    checked = [model for model in REFERENCE_MODELS if not model.parameters]
+    assert problems == [] and fmu_count == len(checked) == len(REFERENCE_MODELS) - 2 and result_count == 0
+    for model in checked:
         folder = next(repository.glob(f"fmus/2.0/cs/linux64/tora-cosim/*/{model.name}"))
         assert (folder / f"{model.name}.fmu").exists() and (folder / "README.md").exists()
     # the readme's command, run in the model's folder, reproduces the reference there

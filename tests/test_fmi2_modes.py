@@ -20,7 +20,7 @@ import pytest
 from tests.test_native_modes import STANDARD
 
 DATA = Path(__file__).resolve().parent / "data"
-PYTHONFMU_MODELS = ["ToraPlant", "SsgfptController", "CompromiseController"]
+PYTHONFMU_MODELS = ["ToraPlant", "SsgfptController", "CompromiseController", "ToraSensor"]
 MODES = ["instantiated", "initialization", "step", "terminated", "error"]
 #: Where the standard allows each co-simulation call (the table of tests/test_native_modes.py,
 #: written from the specification), in the modes a synchronous slave reaches: no step in

@@ -18,13 +18,14 @@ from fmpy.validation import validate_fmu
 
 from fmus.native_build import FMU_FOLDER, build_native_plant, load_physics
 from fmus.native_controller import build_native_controller
+from fmus.native_sensor import build_native_sensor
 from fmus.native_variants import build_native_fmi3
 from tests.helpers import c_compiler
 
 # They build native FMUs: the integration tier (see tests/conftest.py).
 pytestmark = [pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs"),
               pytest.mark.integration, pytest.mark.fmu_build]
-MODELS = ["ToraPlantNative", "SsgfptControllerNative"]
+MODELS = ["ToraPlantNative", "SsgfptControllerNative", "ToraSensorNative"]
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +36,8 @@ def fmi3(tmp_path_factory) -> dict[str, Path]:
 @pytest.fixture(scope="module")
 def fmi2(tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("fmi2")
-    return {"ToraPlantNative": build_native_plant(out), "SsgfptControllerNative": build_native_controller(out)}
+    return {"ToraPlantNative": build_native_plant(out), "SsgfptControllerNative": build_native_controller(out),
+            "ToraSensorNative": build_native_sensor(out)}
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -85,6 +87,8 @@ def _start_values(folder: Path) -> dict[str, str]:
 def _typed(value: str) -> object:
     if value.lower() in ("true", "false"):
         return value.lower() == "true"
+    if value.lstrip("-").isdigit():  # an Integer (e.g. the sensor's seed and delays)
+        return int(value)
     return float(value)
 
 

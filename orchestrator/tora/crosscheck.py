@@ -42,8 +42,8 @@ def write_cross_check_repository(build_dir: Path, repository: Path) -> list[Path
     folders = []
     for model in REFERENCE_MODELS:
         fmu = Path(build_dir) / f"{model.name}.fmu"
-        if not fmu.exists():
-            continue  # e.g. a native FMU on a machine without a C compiler
+        if not fmu.exists() or model.parameters:
+            continue  # e.g. a native FMU on a machine without a C compiler; a set that needs start values
         values = start_values(model, DEFAULT_SCENARIO, DEFAULT_MODE, fmu)
         if values:
             raise MasterError(f"{model.name}: the default reference set needs start values; "

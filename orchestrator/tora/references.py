@@ -82,18 +82,34 @@ CONTROLLER_COLUMNS = ("Q1", "active_axis", "adaptivity_on", "qN1", "qN2", "qN3",
 
 
 CLOSED_LOOP_COLUMNS = tuple(f"plant.{c}" for c in PLANT_COLUMNS) + tuple(f"controller.{c}" for c in CONTROLLER_COLUMNS[:3])
+SENSOR_COLUMNS = tuple(f"{kind}{i}_measured" for kind in ("q", "dq", "ddq") for i in (1, 2, 3))
+#: The sensor of the sets: every stage on (noise on all nine channels, bias, quantization, delays, low-pass).
+SENSOR_PARAMETERS = (
+    ("seed", "26"),
+    *((f"sigma_q{i}", "0.0001") for i in (1, 2, 3)), *((f"sigma_dq{i}", "0.001") for i in (1, 2, 3)),
+    *((f"sigma_ddq{i}", "0.1") for i in (1, 2, 3)),
+    ("bias_q3", "0.002"), ("bias_ddq2", "-0.05"), ("quantum_q1", "1e-05"), ("quantum_q2", "1e-05"),
+    ("quantum_dq3", "0.0001"), ("delay_ddq1", "2"), ("delay_q2", "1"), ("tau_ddq3", "0.01"), ("tau_dq1", "0.002"),
+)
 
 
 @dataclass(frozen=True)
 class ReferenceModel:
     """An FMU with reference sets: build/<name>.fmu, the instance of the system it
     stands in for (None: it is that whole closed loop, as one FMU), its columns and
-    the system file (in the build folder) its sets come from."""
+    the system file (in the build folder) its sets come from.
+
+    A block that is not in the default closed loop (the sensor) takes its inputs from
+    another model's committed set instead (``inputs_of``: the same columns of that
+    model's ``_in.csv``) and is run alone, with ``parameters`` as start values; its sets
+    then need start values, so it stays out of the cross-check layout."""
 
     name: str
     instance: str | None
     columns: tuple[str, ...]
     system: str = SYSTEM_FILE
+    inputs_of: str | None = None
+    parameters: tuple[tuple[str, str], ...] = ()
 
 
 #: Every FMU of the project that ships reference sets (one entry per FMU).
@@ -105,6 +121,9 @@ REFERENCE_MODELS = (
     ReferenceModel("CompromiseController", "controller", CONTROLLER_COLUMNS + ("q1_target",)),
     ReferenceModel("ToraClosedLoop", None, CLOSED_LOOP_COLUMNS),
     ReferenceModel("ToraClosedLoopNative", None, CLOSED_LOOP_COLUMNS, NATIVE_SYSTEM_FILE),
+    ReferenceModel("ToraSensor", "sensor", SENSOR_COLUMNS, inputs_of="SsgfptController", parameters=SENSOR_PARAMETERS),
+    ReferenceModel("ToraSensorNative", "sensor", SENSOR_COLUMNS, inputs_of="SsgfptController",
+                   parameters=SENSOR_PARAMETERS),
 )
 
 
@@ -135,6 +154,7 @@ def start_values(model: ReferenceModel, scenario: str, mode: str, fmu: Path) -> 
     if model.instance is not None:
         prefix = f"{model.instance}."
         values = {name[len(prefix):]: value for name, value in values.items() if name.startswith(prefix)}
+        values.update(model.parameters)
     declared = {v.name: v for v in read_fmu_description(fmu).modelVariables}
     changed = {}
     for name, value in values.items():
@@ -197,12 +217,37 @@ def _block_inputs(model: ReferenceModel, fmu: Path, frame) -> tuple[list[str], l
     return names, data, kinds
 
 
+def _run_alone(model: ReferenceModel, fmu: Path, fmus_dir: Path, scenario: str, mode: str):
+    """A block outside the default loop, run by fmpy on the inputs of ``model.inputs_of``'s
+    set (exactly what its readme's ``fmpy simulate`` does): (time, names, inputs, kinds, outputs)."""
+    from fmpy import simulate_fmu
+    from fmpy.util import read_csv
+
+    source = reference_folder(fmus_dir, model.inputs_of, scenario, mode) / f"{model.inputs_of}_in.csv"
+    if not source.exists():
+        raise MasterError(f"{source}: missing (write the sets of {model.inputs_of} first)")
+    table = read_csv(str(source))
+    names = [v.name for v in read_fmu_description(fmu).modelVariables if v.causality == "input"]
+    inputs = np.zeros(len(table), dtype=[("time", np.float64)] + [(name, np.float64) for name in names])
+    for name in ("time", *names):
+        inputs[name] = table[name]
+    declared = {v.name: v for v in read_fmu_description(fmu).modelVariables}
+    values = {name: parse_value(exchange_type(declared[name].type), value, f"{model.name}.{name}")
+              for name, value in model.parameters}
+    result = simulate_fmu(str(fmu), start_values=values, input=inputs, stop_time=CROSS_CHECK_STOP_TIME,
+                          output_interval=DEFAULT_STEP_SIZE, output=list(model.columns))
+    return (inputs["time"], names, [inputs[name] for name in names], ["Real"] * len(names),
+            result["time"], [result[c] for c in model.columns])
+
+
 def write_reference_set(model: ReferenceModel, build_dir: Path, fmus_dir: Path, scenario: str, mode: str) -> list[Path]:
     """Run the closed loop for one scenario and mode and write one model's set."""
     build_dir = Path(build_dir)
     fmu = build_dir / f"{model.name}.fmu"
     if not fmu.exists():
         raise MasterError(f"{fmu}: not built (run 'tora-cosim build --out {build_dir}')")
+    if model.inputs_of is not None:
+        return _write_alone_set(model, fmu, Path(fmus_dir), scenario, mode)
     parameters = {**OVERRIDES[scenario], MODE_PARAMETER: MODES[mode]}
     run = dict(stop_time=CROSS_CHECK_STOP_TIME, step_size=DEFAULT_STEP_SIZE, parameters=parameters)
     if model.instance is None:
@@ -233,6 +278,23 @@ def write_reference_set(model: ReferenceModel, build_dir: Path, fmus_dir: Path, 
     return [*written, opt, readme]
 
 
+def _write_alone_set(model: ReferenceModel, fmu: Path, fmus_dir: Path, scenario: str, mode: str) -> list[Path]:
+    time, names, data, kinds, result_time, outputs = _run_alone(model, fmu, fmus_dir, scenario, mode)
+    folder = reference_folder(fmus_dir, model.name, scenario, mode)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = [_write_csv(folder / f"{model.name}_in.csv", ["time", *names], [time, *data], ["Real", *kinds]),
+               _write_csv(folder / f"{model.name}_ref.csv", ["time", *model.columns], [result_time, *outputs],
+                          ["Real"] * (1 + len(outputs)))]
+    opt = folder / f"{model.name}_ref.opt"
+    opt.write_text(f"StartTime, 0.0\nStopTime, {CROSS_CHECK_STOP_TIME!r}\nStepSize, {DEFAULT_STEP_SIZE!r}\n"
+                   f"RelTol, {PLANT_RTOL!r}\n")
+    readme = folder / "README.md"
+    readme.write_text(set_readme(model.name, scenario, mode, start_values(model, scenario, mode, fmu),
+                                 fmu=f"build/{model.name}.fmu",
+                                 folder=f"{folder.relative_to(fmus_dir.parent).as_posix()}/"))
+    return [*written, opt, readme]
+
+
 def set_readme(model: str, scenario: str, mode: str, values: Mapping[str, str], fmu: str, folder: str) -> str:
     """The readme of a reference set: what it is and the command that reproduces it."""
     entry = _model(model)
@@ -241,6 +303,13 @@ def set_readme(model: str, scenario: str, mode: str, values: Mapping[str, str], 
     if entry.instance is None:
         origin = "the closed loop as one FMU (the container steps Jacobi-like, controller.response_delay = 1)"
         inputs = "It has no inputs."
+    elif entry.inputs_of is not None:
+        origin = (f"the `{entry.instance}` alone, every stage on (the start values below), fed with the plant's "
+                  f"outputs in the default closed loop (the inputs of {entry.inputs_of}'s set)")
+        inputs = (f"`{model}_in.csv` holds them: the row at t_k is what it was given at t_k. fmpy reads the "
+                  "outputs after each step, before it sets the next row, so for this direct-feedthrough FMU "
+                  f"the row at t_k+1 of `{model}_ref.csv` is point k+1 evaluated with the inputs of t_k "
+                  "(the delays, the noise and the filters are those of the rows).")
     else:
         origin = f"the `{entry.instance}` block of the default closed loop (Gauss-Seidel, the controller first)"
         inputs = (f"`{model}_in.csv` holds the inputs it saw: the row at t_k is what it was given for the "
