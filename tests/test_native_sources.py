@@ -25,11 +25,16 @@ from fmpy.util import read_csv
 
 from fmus.native_build import FMU_FOLDER, build_native_plant
 from fmus.native_controller import build_native_controller
+from fmus.native_sensor import build_native_sensor
+from orchestrator.tora.references import SENSOR_PARAMETERS
 from tests.helpers import c_compiler
 
 pytestmark = [pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs"),
               pytest.mark.integration, pytest.mark.fmu_build]
-BUILDERS = {"ToraPlantNative": build_native_plant, "SsgfptControllerNative": build_native_controller}
+BUILDERS = {"ToraPlantNative": build_native_plant, "SsgfptControllerNative": build_native_controller,
+            "ToraSensorNative": build_native_sensor}
+#: The sensor's sets are made with every stage on (orchestrator/tora/references.py).
+SENSOR_START = {name: int(value) if value.isdigit() else float(value) for name, value in SENSOR_PARAMETERS}
 CASES = [(version, model) for version in ("2.0", "3.0") for model in BUILDERS]
 
 
@@ -87,6 +92,8 @@ def test_the_rebuilt_fmu_reproduces_its_reference_sets_to_the_last_bit(rebuilt):
         reference = read_csv(str(folder / f"{model}_ref.csv"))
         inputs = folder / f"{model}_in.csv"
         start = {"adaptive": False} if folder.name == "non_adaptive" and model == "SsgfptControllerNative" else {}
+        if model == "ToraSensorNative":
+            start = SENSOR_START
         result = simulate_fmu(str(fmu), stop_time=float(reference["time"][-1]), output_interval=0.001,
                               input=read_csv(str(inputs)) if inputs.exists() else None, start_values=start,
                               output=list(reference.dtype.names[1:]))
