@@ -233,3 +233,26 @@ def test_refusals_name_the_value(values, message):
 
 def test_boundaries_are_accepted():
     assert params(delay_q1=1000, seed=2**31 - 1, sigma_q1=0.0, tau_q1=1e-300).problems() == []
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_the_native_model_descriptions_declare_each_outputs_own_input(version):
+    from xml.etree import ElementTree
+
+    from fmus import native_description
+    from fmus.native_sensor import sensor_fmu
+
+    fmu = sensor_fmu()
+    variables = fmu.variables()
+    root = ElementTree.fromstring(native_description.model_description(variables, "token", fmu, version))
+    structure = root.find("ModelStructure")
+    if version == "2.0":
+        outputs = structure.find("Outputs").findall("Unknown")
+        named = {variables[int(u.get("index")) - 1]["name"]: variables[int(u.get("dependencies")) - 1]["name"]
+                 for u in outputs}
+    else:
+        outputs = structure.findall("Output")
+        named = {variables[int(u.get("valueReference"))]["name"]: variables[int(u.get("dependencies"))]["name"]
+                 for u in outputs}
+    assert named == {f"{n}_measured": n for n in NAMES}
+    assert {u.get("dependenciesKind") for u in outputs} == {"dependent"}
