@@ -132,7 +132,11 @@ def model_description(variables: list[dict], token: str, fmu: NativeFmu, version
         root.append(unit_definitions(units))
     _common_tail(root, fmu)
     (_fmi2_variables if version == "2.0" else _fmi3_variables)(root, variables, fmu.derivatives)
-    write_model_structure(root, variables, fmu.derivatives, version)
+    declared = getattr(fmu, "dependencies", None) or {}
+    structured = [{**v, "dependencies": list(declared[v["name"]]),
+                   "dependenciesKind": ["dependent"] * len(declared[v["name"]])} if v["name"] in declared else v
+                  for v in variables]
+    write_model_structure(root, structured, fmu.derivatives, version)
     ElementTree.indent(root, space="  ")
     xml = ('<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(root, encoding="unicode") + "\n")
     if version == "2.0":

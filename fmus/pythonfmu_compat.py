@@ -171,17 +171,28 @@ def private_resource_name(name: str, prefix: str) -> str:
     return f"resources/{prefix}_pythonfmu/{name[len(public):]}" if name.startswith(public) else name
 
 
-def complete_model_structure(xml: bytes) -> bytes:
+def complete_model_structure(xml: bytes, dependencies: dict[str, tuple[str, ...]] | None = None) -> bytes:
     """Rewrite ModelStructure (adding the InitialUnknowns) and LogCategories with the
     project's one writer (:mod:`fmus.model_structure`).
 
     pythonfmu's builder (``pythonfmu/fmi2slave.py``, ``to_xml``) writes Outputs but
     never InitialUnknowns, which FMI 2.0 (section 2.2.8) requires for a co-simulation
     FMU; ``fmpy validate`` reports it.  No dependencies attribute means 'depends on all'.
+    ``dependencies`` (output name -> the inputs it depends on) declares a direct
+    feedthrough FMU's Outputs explicitly, which pythonfmu cannot write either: each
+    listed output gets ``dependencies`` and ``dependenciesKind="dependent"``.
     """
     root = ElementTree.fromstring(xml)
     variables = [{"name": v.get("name"), "causality": v.get("causality", "local"), "initial": v.get("initial")}
                  for v in root.find("ModelVariables").findall("ScalarVariable")]
+    for variable in variables:
+        inputs = (dependencies or {}).get(variable["name"])
+        if inputs is not None:
+            variable["dependencies"] = list(inputs)
+            variable["dependenciesKind"] = ["dependent"] * len(inputs)
+    unknown = set(dependencies or {}) - {v["name"] for v in variables if v["causality"] == "output"}
+    if unknown:
+        raise FmuBuildError(f"dependencies of {sorted(unknown)}: no such output")
     write_log_categories(root)
     write_model_structure(root, variables, {}, "2.0")
     return pretty_xml(root)

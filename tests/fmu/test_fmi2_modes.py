@@ -19,7 +19,7 @@ import pytest
 from tests.fmi_standard import STANDARD
 from tests.paths import DATA
 
-PYTHONFMU_MODELS = ["ToraPlant", "SsgfptController", "CompromiseController"]
+PYTHONFMU_MODELS = ["ToraPlant", "SsgfptController", "CompromiseController", "ToraSensor"]
 MODES = ["instantiated", "initialization", "step", "terminated", "error"]
 #: Where the standard allows each co-simulation call (the table of tests/fmu/test_native_modes.py,
 #: written from the specification), in the modes a synchronous slave reaches: no step in
