@@ -297,7 +297,7 @@ def _write_alone_set(model: ReferenceModel, fmu: Path, fmus_dir: Path, scenario:
                    f"RelTol, {PLANT_RTOL!r}\n")
     readme = folder / "README.md"
     readme.write_text(set_readme(model.name, scenario, mode, start_values(model, scenario, mode, fmu),
-                                 fmu=f"build/{model.name}.fmu",
+                                 fmu=f"out/{model.name}.fmu",
                                  folder=f"{folder.relative_to(fmus_dir.parent).as_posix()}/"))
     return [*written, opt, readme]
 
