@@ -6,25 +6,9 @@ and is not part of a package; the tests load it once under a name of their own.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
+from tests.paths import ROOT, load_module_by_path
 
-_PATH = Path(__file__).resolve().parents[1] / "fmus" / "ToraPlant" / "toraplant_physics.py"
-_NAME = "tests_toraplant_physics"
-
-
-def _load():
-    if _NAME in sys.modules:
-        return sys.modules[_NAME]
-    spec = importlib.util.spec_from_file_location(_NAME, _PATH)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[_NAME] = module  # dataclasses looks the module up while it builds the classes
-    spec.loader.exec_module(module)
-    return module
-
-
-physics = _load()
+physics = load_module_by_path(ROOT / "fmus" / "ToraPlant" / "toraplant_physics.py", "tests_toraplant_physics")
 DormandPrince45 = physics.DormandPrince45
 IntegrationError = physics.IntegrationError
 PlantParameters = physics.PlantParameters

@@ -20,7 +20,7 @@ from fmpy.validation import validate_fmu
 from fmus.build import RECIPES, build_fmu
 from fmus.native_sensor import build_native_sensor
 from tests.helpers import c_compiler
-from tests.test_sensor_model import NAMES, Sensor, SensorParameters
+from tests.sensor_model import NAMES, Sensor, SensorParameters
 
 # Only a machine without a compiler skips; with one, a failing compile fails the tests.
 pytestmark = [pytest.mark.integration, pytest.mark.fmu_build,

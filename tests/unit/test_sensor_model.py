@@ -3,32 +3,14 @@ the noise generator's stream and statistics, quantization, delay, low-pass, refu
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import struct
-import sys
 
 import numpy as np
 import pytest
 
-from tests.paths import ROOT
+from tests.sensor_model import NAMES, Sensor, SensorParameters, model
 
-_PATH = ROOT / "fmus" / "ToraSensor" / "torasensor_model.py"
-
-
-def _load():
-    name = "tests_torasensor_model"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, _PATH)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module  # dataclasses looks the module up while it builds the class
-        spec.loader.exec_module(module)
-    return sys.modules[name]
-
-
-model = _load()
-Sensor, SensorParameters = model.Sensor, model.SensorParameters
-NAMES = model.CHANNEL_NAMES
 N_CHANNELS = len(NAMES)
 
 
