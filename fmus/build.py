@@ -79,12 +79,14 @@ RECIPES: dict[str, FmuRecipe] = {
 }
 
 
-def build_all(out_dir: Path, native: bool = True) -> dict[str, Path]:
+def build_all(out_dir: Path, native: bool = True, platforms=None) -> dict[str, Path]:
     """Build every FMU of the project into out_dir; returns model name -> path.
 
     The native FMUs (ToraPlantNative.fmu, SsgfptControllerNative.fmu: C) need a C
     compiler; without one they are left out with a warning, since nothing else
-    depends on them.
+    depends on them.  They get a binary for each of ``platforms``
+    (orchestrator.compilers.Platform; default the host's); the pythonfmu FMUs run on
+    Linux x86-64 only (their shim and pythonfmu's library are Linux libraries).
     """
     from .native_build import CompilerNotFound, build_native_plant
     from .native_controller import MODEL_IDENTIFIER as NATIVE_CONTROLLER
@@ -94,7 +96,7 @@ def build_all(out_dir: Path, native: bool = True) -> dict[str, Path]:
     if native:
         for name, build in (("ToraPlantNative", build_native_plant), (NATIVE_CONTROLLER, build_native_controller)):
             try:
-                built[name] = build(Path(out_dir))
+                built[name] = build(Path(out_dir), platforms=platforms)
             except CompilerNotFound as error:
                 warnings.warn(f"{name}.fmu not built: {error}", stacklevel=2)
     for name, path in built.items():

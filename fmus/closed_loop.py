@@ -15,9 +15,14 @@ component, its parameters every parameter and calculated parameter, named
 ``<instance>.<variable>`` with the component's type, variability, start value,
 range, unit and description.  Its step is the system's.
 
+The container FMU carries fmpy's container library for every platform that fmpy
+ships one for *and* every nested FMU has a binary for: Linux x86-64 always, Windows
+x86-64 when the nested FMUs are the native ones built with the Windows cross compiler.
+macOS is left out (no nested FMU has a macOS binary: a macOS user compiles them from
+their sources/), aarch64 Linux too (fmpy ships no aarch64 Linux container library).
+
 Differences from fmpy's own ``fmpy.container_fmu.cli.create_container_fmu``: that
-one also copies the macOS and Windows libraries (the nested FMUs here have no macOS
-binary, and only their Linux library carries the project's fixes), zips the archive
+one copies every container library whether the nested FMUs can run there or not, zips the archive
 into the folder it is zipping (a stray ``Container.zip`` inside every FMU), and
 would ship the connection types its writer gets wrong (:func:`map_fmi2_type_names`).
 """
@@ -37,7 +42,9 @@ __all__ = ["CONTAINER_IDENTIFIER", "ContainerDefectChanged", "build_closed_loop"
 #: The container library's name inside fmpy and inside the FMU.
 CONTAINER_IDENTIFIER = "container_fmu"
 CONTAINER_LIBRARY = Path("x86_64-linux") / f"{CONTAINER_IDENTIFIER}.so"
-FMI2_PLATFORM = "linux64"
+#: The container libraries fmpy ships: FMI 3.0 platform tuple -> (FMI 2.0 folder, suffix).
+CONTAINER_PLATFORMS = {"x86_64-linux": ("linux64", ".so"), "x86_64-windows": ("win64", ".dll"),
+                       "x86_64-darwin": ("darwin64", ".dylib"), "aarch64-darwin": ("aarch64-darwin", ".dylib")}
 NESTED_LEFT_OUT = "extra/"
 #: FMI 2 type names -> the type names of container.json (FMI 3 names).
 FMI3_TYPE_OF = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
@@ -86,6 +93,24 @@ def _container_library() -> Path:
     import fmpy.container_fmu
 
     return Path(fmpy.container_fmu.__file__).parent / "binaries" / CONTAINER_LIBRARY
+
+
+def container_platforms(components, fmi_version: str) -> dict[str, Path]:
+    """binaries/ folder of the container FMU -> fmpy's container library, for every
+    platform that fmpy ships a library for and every component has a binary for."""
+    chosen = {}
+    for platform, (fmi2_folder, suffix) in CONTAINER_PLATFORMS.items():
+        library = _container_library().parent.parent / platform / f"{CONTAINER_IDENTIFIER}{suffix}"
+        if not library.exists():
+            continue
+        for component in components:
+            nested = fmi2_folder if component.modelDescription.fmiVersion.startswith("2") else platform
+            with zipfile.ZipFile(component.filename) as archive:
+                if not any(name.startswith(f"binaries/{nested}/") for name in archive.namelist()):
+                    break
+        else:
+            chosen[fmi2_folder if fmi_version == "2.0" else platform] = library
+    return chosen
 
 
 def _literal(value: object) -> str:
@@ -240,10 +265,10 @@ def build_closed_loop(
         write_configuration(configuration, stage / "resources" / "container.json")
         if fmi_version == "2.0":  # (FMI 3 components have the FMI 3 type names already)
             map_fmi2_type_names(stage / "resources" / "container.json", library)
-        platform = FMI2_PLATFORM if fmi_version == "2.0" else CONTAINER_LIBRARY.parent.name
-        binary = stage / "binaries" / platform / f"{CONTAINER_IDENTIFIER}.so"
-        binary.parent.mkdir(parents=True)
-        shutil.copyfile(library, binary)
+        for folder, platform_library in container_platforms(components, fmi_version).items():
+            binary = stage / "binaries" / folder / platform_library.name
+            binary.parent.mkdir(parents=True)
+            shutil.copyfile(platform_library, binary)
         if readme is not None and Path(readme).exists():
             (stage / "documentation").mkdir()
             shutil.copyfile(readme, stage / "documentation" / "README.md")

@@ -16,9 +16,13 @@ by hand:
   definitions before compiling; a mismatch stops the build, and
   :func:`render_variable_table` prints the table as it should read.
 
-The sources are compiled with the system C compiler against the FMI 2.0 headers that
-fmpy ships, into ``binaries/linux64/<model>.so``; the FMU also carries its readme
-(``documentation/README.md``) and its sources (``sources/``).  The archive is
+The sources are compiled against the FMI headers that fmpy ships, by
+``orchestrator/compilers.py``, for each platform asked for (default: the host's,
+``binaries/linux64/<model>.so``; ``tora-cosim build`` adds ``win64/<model>.dll`` and
+``aarch64-linux/<model>.so`` where the cross compilers are, FMI 3.0 names in FMI 3.0);
+the FMU also carries its readme (``documentation/README.md``) and its sources
+(``sources/``).  A new native FMU needs one :class:`NativeFmu` and one call of
+:func:`build_native`: the per-platform compile is here, for all of them.  The archive is
 written under a temporary name and renamed, so a reader never sees half an FMU.
 """
 
@@ -28,9 +32,6 @@ import hashlib
 import importlib.util
 import os
 import re
-import shlex
-import shutil
-import subprocess
 import sys
 import tempfile
 import uuid
@@ -38,7 +39,10 @@ import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import ModuleType
-from typing import Callable
+from typing import Callable, Sequence
+
+from orchestrator import compilers
+from orchestrator.compilers import HOST_PLATFORM, Platform
 
 from . import native_description
 
@@ -72,10 +76,9 @@ MODEL_IDENTIFIER = "ToraPlantNative"
 DESCRIPTION = "Exact TORA variant of Tar, Bito, Rudas (2016), eq. (4); Dormand-Prince RK 4(5) inside; native C"
 #: As ToraPlant.fmu's DefaultExperiment (toraplant_slave.ToraPlant.default_experiment).
 DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 30.0, "stepSize": 0.001}
-#: -ffp-contract=off: no fused multiply-add even where the target has one, so the C
+#: The flags are orchestrator/compilers.py's, for every platform: among them
+#: -ffp-contract=off, no fused multiply-add even where the target has one, so the C
 #: code evaluates every expression exactly as the Python plant does.
-CFLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wextra")
-LIBS = ("-lm",)
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # fixed entry dates: same inputs, same archive
 
 
@@ -258,40 +261,38 @@ def fmpy_include_dir() -> Path:
 
 
 def find_compiler(cc: str | None, needed_by: str = f"{MODEL_IDENTIFIER}.fmu") -> list[str]:
-    """The compiler command: cc (may carry arguments, e.g. 'ccache gcc'), else $CC, else cc."""
-    text = cc if cc is not None else os.environ.get("CC") or "cc"
-    command = shlex.split(text)
-    resolved = shutil.which(command[0]) if command else None
-    if resolved is None:
-        raise CompilerNotFound(
-            f"no C compiler: {text!r} not found; {needed_by} needs one (install gcc, or pass cc=/path/to/cc)"
-        )
-    return [resolved, *command[1:]]
-
-
-def compile_command(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = None, version: str = "2.0") -> list[str]:
-    """The compiler call that makes the FMU's shared library from its sources."""
-    return [
-        *find_compiler(cc, f"{fmu.model_identifier}.fmu"),
-        *CFLAGS,
-        f"-I{fmpy_include_dir()}",
-        f"-I{COMMON_FOLDER}",
-        f'-DMODEL_GUID="{guid}"',
-        "-o",
-        str(binary),
-        *(str(path) for path in fmu.sources_for(version) if path.suffix == ".c"),
-        *LIBS,
-    ]
-
-
-def compile_fmu(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = None, version: str = "2.0") -> None:
-    command = compile_command(fmu, binary, guid, cc, version)
+    """The host's compiler command: cc (may carry arguments, e.g. 'ccache gcc'), else $CC, else cc."""
     try:
-        result = subprocess.run(command, capture_output=True, text=True)
-    except OSError as error:
-        raise CompilerNotFound(f"cannot run the C compiler {command[0]!r}: {error}") from None
-    if result.returncode != 0:
-        raise NativeBuildError(f"compiling {fmu.source.name} failed:\n{result.stderr.strip()}")
+        return compilers.find_compiler(HOST_PLATFORM, cc, needed_by)
+    except compilers.CompilerNotFound as error:
+        raise CompilerNotFound(str(error)) from None
+
+
+def compile_command(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = None, version: str = "2.0",
+                    platform: Platform = HOST_PLATFORM) -> list[str]:
+    """The compiler call that makes the FMU's shared library for the platform from its sources."""
+    needed_by = f"{fmu.model_identifier}.fmu"
+    try:
+        compiler = compilers.find_compiler(platform, cc if platform is HOST_PLATFORM else None, needed_by)
+    except compilers.CompilerNotFound as error:
+        raise CompilerNotFound(str(error)) from None
+    sources = [path for path in fmu.sources_for(version) if path.suffix == ".c"]
+    return compilers.shared_library_command(platform, compiler, sources, binary, (fmpy_include_dir(), COMMON_FOLDER),
+                                            {"MODEL_GUID": f'"{guid}"'})
+
+
+def compile_fmu(fmu: NativeFmu, binary: Path, guid: str, cc: str | None = None, version: str = "2.0",
+                platform: Platform = HOST_PLATFORM) -> None:
+    """Compile the FMU's binary for the platform (NativeBuildError with the compiler's errors)."""
+    sources = [path for path in fmu.sources_for(version) if path.suffix == ".c"]
+    try:
+        compilers.compile_shared(platform, sources, binary, (fmpy_include_dir(), COMMON_FOLDER),
+                                 {"MODEL_GUID": f'"{guid}"'}, cc if platform is HOST_PLATFORM else None,
+                                 f"{fmu.model_identifier}.fmu")
+    except compilers.CompilerNotFound as error:
+        raise CompilerNotFound(str(error)) from None
+    except compilers.CompileFailed as error:
+        raise NativeBuildError(str(error)) from None
 
 
 def _zip_entry(sink: zipfile.ZipFile, name: str, data: bytes, executable: bool = False) -> None:
@@ -307,13 +308,17 @@ def guid_header(guid: str) -> bytes:
             f"#ifndef MODEL_GUID\n#define MODEL_GUID \"{guid}\"\n#endif\n").encode("utf-8")
 
 
-def build_native(fmu: NativeFmu, out_dir: Path, cc: str | None = None, version: str = "2.0") -> Path:
+def build_native(fmu: NativeFmu, out_dir: Path, cc: str | None = None, version: str = "2.0",
+                 platforms: Sequence[Platform] | None = None) -> Path:
     """Build one native FMU for FMI ``version`` ("2.0" or "3.0") into out_dir and
     return its path.
 
-    ``cc`` is the C compiler (default: $CC, else ``cc``); without one this raises
-    :class:`CompilerNotFound` (a RuntimeError) with a one-line message.
+    ``platforms`` (orchestrator.compilers.PLATFORMS entries; default: the host's
+    only) get one binary each.  ``cc`` is the host's C compiler (default: $CC, else
+    ``cc``); a platform without its compiler raises :class:`CompilerNotFound` (a
+    RuntimeError) with a one-line message.
     """
+    platforms = tuple(platforms) if platforms else (HOST_PLATFORM,)
     out_dir = Path(out_dir)
     sources = fmu.sources_for(version)
     texts = {path: path.read_text(encoding="utf-8") for path in (*sources, COMMON_FOLDER / "model_guid.h")}
@@ -334,16 +339,20 @@ def build_native(fmu: NativeFmu, out_dir: Path, cc: str | None = None, version: 
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{fmu.model_identifier}.fmu"
     with tempfile.TemporaryDirectory(prefix="tora-native-") as tmp:
-        binary = Path(tmp) / f"{fmu.model_identifier}.so"
-        compile_fmu(fmu, binary, guid, cc, version)
+        binaries = {}
+        for platform in platforms:
+            binary = Path(tmp) / platform.tuple / f"{fmu.model_identifier}{platform.extension}"
+            binary.parent.mkdir()
+            compile_fmu(fmu, binary, guid, cc, version, platform)
+            binaries[f"binaries/{platform.folder(version)}/{binary.name}"] = binary
         handle, partial_name = tempfile.mkstemp(dir=out_dir, prefix=f".{fmu.model_identifier}.", suffix=".fmu.part")
         os.close(handle)
         partial = Path(partial_name)
-        platform = "linux64" if version == "2.0" else "x86_64-linux"
         try:
             with zipfile.ZipFile(partial, "w") as sink:
                 _zip_entry(sink, "modelDescription.xml", xml)
-                _zip_entry(sink, f"binaries/{platform}/{fmu.model_identifier}.so", binary.read_bytes(), executable=True)
+                for name, binary in binaries.items():
+                    _zip_entry(sink, name, binary.read_bytes(), executable=True)
                 for name, data in shipped.items():
                     _zip_entry(sink, name, data)
                 if fmu.readme.exists():
@@ -362,7 +371,8 @@ PLANT = NativeFmu(MODEL_IDENTIFIER, DESCRIPTION, SOURCE, "toraplant_physics", la
                   derivatives=PLANT_DERIVATIVES)
 
 
-def build_native_plant(out_dir: Path, cc: str | None = None, version: str = "2.0") -> Path:
+def build_native_plant(out_dir: Path, cc: str | None = None, version: str = "2.0",
+                       platforms: Sequence[Platform] | None = None) -> Path:
     """Build ToraPlantNative.fmu (FMI ``version``) into out_dir and return its path
     (see build_native)."""
-    return build_native(PLANT, out_dir, cc, version)
+    return build_native(PLANT, out_dir, cc, version, platforms)

@@ -15,6 +15,9 @@ import functools
 import sys
 from dataclasses import fields
 from pathlib import Path
+from typing import Sequence
+
+from orchestrator.compilers import Platform
 
 from .native_build import FMU_FOLDER, NativeBuildError, NativeFmu, build_native, describe, render_variable_table
 
@@ -92,10 +95,12 @@ def controller_fmu() -> NativeFmu:
     return _controller()
 
 
-def build_native_controller(out_dir: Path, cc: str | None = None, version: str = "2.0") -> Path:
-    """Build SsgfptControllerNative.fmu (FMI ``version``) into out_dir and return its
-    path (see fmus.native_build.build_native: CompilerNotFound without a C compiler)."""
-    return build_native(controller_fmu(), out_dir, cc, version)
+def build_native_controller(out_dir: Path, cc: str | None = None, version: str = "2.0",
+                            platforms: Sequence[Platform] | None = None) -> Path:
+    """Build SsgfptControllerNative.fmu (FMI ``version``, for ``platforms``) into out_dir
+    and return its path (see fmus.native_build.build_native: CompilerNotFound without a
+    C compiler)."""
+    return build_native(controller_fmu(), out_dir, cc, version, platforms)
 
 
 if __name__ == "__main__":

@@ -12,6 +12,9 @@ from __future__ import annotations
 import csv
 import sys
 from pathlib import Path
+from typing import Sequence
+
+from orchestrator.compilers import Platform
 
 from .native_build import FMU_FOLDER, MODEL_IDENTIFIER, build_native_plant
 from .native_controller import MODEL_IDENTIFIER as CONTROLLER_IDENTIFIER
@@ -24,13 +27,14 @@ __all__ = ["FMI3_FOLDER", "build_native_fmi3", "hold_inputs"]
 FMI3_FOLDER = "fmi3"
 
 
-def build_native_fmi3(out_dir: Path, cc: str | None = None) -> dict[str, Path]:
-    """Build ToraPlantNative.fmu and SsgfptControllerNative.fmu for FMI 3.0 into
-    out_dir (e.g. build/fmi3/); returns model name -> path.  Raises
-    fmus.native_build.CompilerNotFound without a C compiler."""
+def build_native_fmi3(out_dir: Path, cc: str | None = None, platforms: Sequence[Platform] | None = None) -> dict[str, Path]:
+    """Build ToraPlantNative.fmu and SsgfptControllerNative.fmu for FMI 3.0 (and
+    ``platforms``, default the host's) into out_dir (e.g. build/fmi3/); returns model
+    name -> path.  Raises fmus.native_build.CompilerNotFound without a C compiler."""
     built = {}
     for name, build in ((MODEL_IDENTIFIER, build_native_plant), (CONTROLLER_IDENTIFIER, build_native_controller)):
-        built[name] = add_reference_sets(build(Path(out_dir), cc, version="3.0"), FMU_FOLDER / name)
+        built[name] = add_reference_sets(build(Path(out_dir), cc, version="3.0", platforms=platforms),
+                                         FMU_FOLDER / name)
     return built
 
 

@@ -38,7 +38,6 @@ from __future__ import annotations
 import hashlib
 import os
 import struct
-import subprocess
 import sysconfig
 import tempfile
 import warnings
@@ -75,7 +74,8 @@ LIBPYTHON_VARIABLE = "TORA_COSIM_LIBPYTHON"
 SHIM_FOLDER = Path(__file__).resolve().parent / "pythonfmu_shim"
 #: The shim's C files: the forwarding library, its resource location and its logging.
 SHIM_SOURCES = tuple(SHIM_FOLDER / name for name in ("shim.c", "location.c", "logging.c"))
-SHIM_CFLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror=implicit-function-declaration")
+#: Beyond orchestrator/compilers.py's CFLAGS (the shim is for the host, Linux, only).
+SHIM_CFLAGS = ("-Werror=implicit-function-declaration",)
 SHIM_LIBS = ("-ldl", "-pthread")
 
 
@@ -272,7 +272,9 @@ def loader_shim(model_identifier: str, guid: str, cc: str | None = None) -> byte
     which invites a retry) and keeps calls away from an instance after fmi2Fatal.
     ``guid`` is the FMU's: pythonfmu checks none, so the shim refuses another one.
     """
-    from .native_build import CompilerNotFound, NativeBuildError, find_compiler, fmpy_include_dir
+    from orchestrator import compilers
+
+    from .native_build import NativeBuildError, fmpy_include_dir
 
     libpython = libpython_path()
     if not libpython:
@@ -282,32 +284,24 @@ def loader_shim(model_identifier: str, guid: str, cc: str | None = None) -> byte
             stacklevel=2,
         )
     try:
-        compiler = find_compiler(cc)
         include = fmpy_include_dir()
-    except CompilerNotFound:
-        wanted = cc if cc is not None else os.environ.get("CC") or "cc"
-        raise ShimBuildError(
-            f"{model_identifier}.fmu needs a C compiler for its loader shim: {wanted!r} not found "
-            "(install gcc, or set CC)"
-        ) from None
     except NativeBuildError as error:
         raise ShimBuildError(f"{model_identifier}.fmu: {error}") from None
     with tempfile.TemporaryDirectory(prefix="tora-shim-") as tmp:
         binary = Path(tmp) / f"{model_identifier}.so"
-        command = [
-            *compiler, *SHIM_CFLAGS, f"-I{include}", f"-I{SHIM_FOLDER}",
-            f"-DSHIM_LIBPYTHON={_c_string(libpython)}",
-            f"-DSHIM_REAL_LIBRARY={_c_string(real_library_name(model_identifier))}",
-            f"-DSHIM_GUID={_c_string(guid)}", f"-DSHIM_MODEL={_c_string(model_identifier)}",
-            *map(str, SHIM_SOURCES), "-o", str(binary), *SHIM_LIBS,
-        ]
+        defines = {"SHIM_LIBPYTHON": _c_string(libpython), "SHIM_REAL_LIBRARY": _c_string(real_library_name(model_identifier)),
+                   "SHIM_GUID": _c_string(guid), "SHIM_MODEL": _c_string(model_identifier)}
         try:
-            completed = subprocess.run(command, capture_output=True, text=True, timeout=120)
-        except OSError as error:
-            raise ShimBuildError(f"{model_identifier}.fmu: cannot run the C compiler {compiler[0]!r}: {error}") from None
-        if completed.returncode != 0:
-            first = (completed.stderr.strip().splitlines() or ["no message"])[0]
-            raise ShimBuildError(f"{model_identifier}.fmu: the loader shim does not compile: {first}")
+            compilers.compile_shared(compilers.HOST_PLATFORM, SHIM_SOURCES, binary, (include, SHIM_FOLDER), defines, cc,
+                                     f"{model_identifier}.fmu's loader shim", SHIM_LIBS, SHIM_CFLAGS, timeout=120)
+        except compilers.CompilerNotFound:
+            wanted = cc if cc is not None else os.environ.get("CC") or "cc"
+            raise ShimBuildError(
+                f"{model_identifier}.fmu needs a C compiler for its loader shim: {wanted!r} not found "
+                "(install gcc, or set CC)"
+            ) from None
+        except compilers.CompileFailed as error:
+            raise ShimBuildError(f"{model_identifier}.fmu: the loader shim does not compile: {error}") from None
         return binary.read_bytes()
 
 

@@ -24,9 +24,7 @@ import functools
 import hashlib
 import logging
 import os
-import re
 import shlex
-import shutil
 import subprocess
 import tempfile
 from pathlib import Path
@@ -35,12 +33,12 @@ from typing import Sequence
 import numpy as np
 
 from .binaries import check_shared_library
+from .compilers import HOST_PLATFORM, CompilerNotFound, compiler_errors, find_compiler, shared_library_command
 
 __all__ = ["CHUNK", "Kernel", "cache_folder", "kernel_for", "kernel_problem", "library"]
 
 LOG = logging.getLogger("tora_cosim.stepper")
 SOURCE = Path(__file__).with_name("_stepper.c")
-CFLAGS = ["-O2", "-shared", "-fPIC", "-std=c99", "-Wall", "-Wextra", "-ffp-contract=off"]
 CHUNK = 1000  # the most steps per kernel call (rows buffer size)
 
 
@@ -115,27 +113,22 @@ def _load(compiler: str, folder: str):
     return lib, None
 
 
-def _compiler_errors(stderr: str) -> str:
-    """The compiler's error lines (all of them up to a few), else its last line."""
-    lines = stderr.strip().splitlines()
-    errors = [line.strip() for line in lines if re.search(r"\berror\b", line, re.IGNORECASE)]
-    return "; ".join(errors[:3]) if errors else (lines[-1].strip() if lines else "no message")
-
-
 def _build(command: list[str], folder: Path) -> Path:
     """The shared library in the cache, compiled first if this source and compiler have
     none yet (to a temporary file, then renamed: a reader never sees half a file)."""
     import fmpy
 
-    compiler = shutil.which(command[0]) if command else None
-    if compiler is None:
-        raise CompilerMissing(f"no C compiler {shlex.join(command)!r}")
+    try:
+        compiler, *arguments = find_compiler(HOST_PLATFORM, shlex.join(command), "the C stepping kernel")
+    except CompilerNotFound as error:
+        raise CompilerMissing(str(error)) from None
     include = Path(fmpy.__file__).resolve().parent / "c-code"
     stat = os.stat(compiler)
     digest = hashlib.sha256()
     headers = ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
     for part in (SOURCE.read_bytes(), *((include / header).read_bytes() for header in headers), os.path.realpath(compiler),
-                 f"{stat.st_size} {stat.st_mtime_ns}", shlex.join(command[1:] + CFLAGS)):
+                 f"{stat.st_size} {stat.st_mtime_ns}",
+                 shlex.join(shared_library_command(HOST_PLATFORM, arguments, [SOURCE], Path("out")))):
         digest.update(part if isinstance(part, bytes) else part.encode())
     target = folder / f"stepper-{digest.hexdigest()[:20]}.so"
     if _intact(target):
@@ -144,10 +137,10 @@ def _build(command: list[str], folder: Path) -> Path:
     handle, temporary = tempfile.mkstemp(prefix=".stepper-", suffix=".so", dir=folder)
     os.close(handle)
     try:
-        result = subprocess.run([compiler, *command[1:], *CFLAGS, f"-I{include}", "-o", temporary, str(SOURCE), "-lm"],
-                                capture_output=True, text=True, timeout=120)
+        call = shared_library_command(HOST_PLATFORM, [compiler, *arguments], [SOURCE], Path(temporary), [include])
+        result = subprocess.run(call, capture_output=True, text=True, timeout=120)
         if result.returncode != 0:
-            raise RuntimeError(f"{shlex.join(command)} failed on {SOURCE.name}: {_compiler_errors(result.stderr)}")
+            raise RuntimeError(f"{shlex.join(command)} failed on {SOURCE.name}: {compiler_errors(result.stderr)}")
         _record_hash(Path(temporary), _hash_file(target))
         os.replace(temporary, target)
     finally:

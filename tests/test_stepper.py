@@ -296,7 +296,8 @@ def test_no_compiler_falls_back_silently_but_for_a_debug_line(system_file, tmp_p
         fallback = api.simulate(system_file, stop_time=0.5)
     assert set(used) == {"python"}
     assert [r.message for r in caplog.records if r.name == "tora_cosim.stepper"] == [
-        "C stepping kernel unavailable, using the Python loop: no C compiler 'no-such-c-compiler'"
+        "C stepping kernel unavailable, using the Python loop: no C compiler for x86_64-linux: 'no-such-c-compiler'"
+        " not found; the C stepping kernel needs one (install gcc, or set CC)"
     ]
     assert not (tmp_path / "cache" / "tora-cosim").exists()
     monkeypatch.delenv("CC")

@@ -34,14 +34,24 @@ def _add_build(sub) -> None:
     p.add_argument("--out", type=Path, default=DEFAULT_BUILD_DIR, help="output folder (default: build/)")
     p.add_argument("--cross-check", type=Path, metavar="DIR",
                    help="also write the FMI cross-check layout (DIR/fmus/2.0/cs/linux64/tora-cosim/...)")
+    p.add_argument("--platforms", metavar="LIST",
+                   help="comma-separated platforms the native FMUs must have (x86_64-linux, x86_64-windows, "
+                        "aarch64-linux; or linux64, win64); a missing compiler is an error.  Default: every "
+                        "platform whose compiler is on this machine")
     p.set_defaults(handler=_build)
 
 
 def _build(args) -> int:
-    from .system import build_products
+    from ..compilers import CompilerError, select_platforms
+    from .system import build_products, platform_lines
 
     try:
-        products = build_products(args.out)
+        required = [name.strip() for name in args.platforms.split(",") if name.strip()] if args.platforms else None
+        choice = select_platforms(required)
+    except CompilerError as error:
+        return _report(args, EXIT_USAGE, f"error: {error}")
+    try:
+        products = build_products(args.out, choice.targets)
     except BaseException as error:  # an interruption, in the build's own words (not a run's "rows are kept")
         interruption = _interruption_behind(error)
         if interruption is None:
@@ -51,6 +61,8 @@ def _build(args) -> int:
                                                "nothing half-written is left")
     for path in products:
         print(path)
+    for line in platform_lines(products, choice.skipped):
+        print(line)
     if args.cross_check is not None:
         from .crosscheck import write_cross_check_repository
 

@@ -28,6 +28,7 @@ __all__ = [
     "NATIVE_SHORTHAND",
     "build_default_system",
     "build_products",
+    "platform_lines",
     "closed_loop_connections",
     "default_cache",
     "default_system",
@@ -46,12 +47,14 @@ def closed_loop_connections(controller: str = "controller", plant: str = "plant"
     return connections
 
 
-def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True) -> Path:
+def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True, platforms=None) -> Path:
     """Build the FMUs, ToraClosedLoop.ssp and ToraClosedLoop.fmu into out_dir; returns the .ssp path.
 
     With ``native`` also the native FMUs and, where both were built (a C compiler is
     present), ToraClosedLoopNative.ssp: the same system of the native FMUs, and their
-    FMI 3.0 variants in ``fmi3/`` (fmus/native_variants.py).
+    FMI 3.0 variants in ``fmi3/`` (fmus/native_variants.py).  The native FMUs get a
+    binary for each of ``platforms`` (default: every platform of
+    orchestrator/compilers.py whose compiler is on the machine).
 
     Everything is built in a staging folder inside out_dir and renamed into place
     only when all is complete, so an interrupted build leaves no FMU that looks
@@ -64,7 +67,7 @@ def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True)
         sweep_up(out_dir)  # the staging folders of killed builds
         stage = make_temp_folder(STAGE_PREFIX, dir=out_dir)
         try:
-            _build_into(stage, native)
+            _build_into(stage, native, platforms)
             _publish(stage, out_dir, native)
         finally:
             with signals_deferred():
@@ -96,15 +99,19 @@ def _build_lock(out_dir: Path) -> Iterator[None]:
         os.close(descriptor)  # releases the lock
 
 
-def _build_into(stage: Path, native: bool) -> None:
+def _build_into(stage: Path, native: bool, platforms) -> None:
     from fmus.build import build_all
     from fmus.closed_loop import build_system_fmu
     from fmus.native_variants import FMI3_FOLDER, build_native_fmi3
 
-    fmus = build_all(stage, native=native)
+    from ..compilers import select_platforms
+
+    if platforms is None:
+        platforms = select_platforms().targets
+    fmus = build_all(stage, native=native, platforms=platforms)
     if all(model in fmus for model in NATIVE_INSTANCE_OF_MODEL):
         write_closed_loop(stage / NATIVE_SYSTEM_FILE, "ToraClosedLoopNative", fmus, NATIVE_INSTANCE_OF_MODEL)
-        fmi3 = build_native_fmi3(stage / FMI3_FOLDER)
+        fmi3 = build_native_fmi3(stage / FMI3_FOLDER, platforms=platforms)
         system = closed_loop_system("ToraClosedLoopNative", fmi3, NATIVE_INSTANCE_OF_MODEL)
         write_ssp(stage / FMI3_FOLDER / NATIVE_SYSTEM_FILE, system)
         build_system_fmu(system, stage / FMI3_FOLDER, JACOBI_PARAMETER_SET, fmi_version="3.0")
@@ -256,11 +263,46 @@ def _cached_system() -> Path:
     return path
 
 
-def build_products(out_dir: Path = DEFAULT_BUILD_DIR) -> list[Path]:
-    """``tora-cosim build``: every FMU and system file, built into out_dir."""
-    ssp = build_default_system(Path(out_dir))
+def build_products(out_dir: Path = DEFAULT_BUILD_DIR, platforms=None) -> list[Path]:
+    """``tora-cosim build``: every FMU and system file, built into out_dir (the native
+    FMUs for ``platforms``, default every platform whose compiler is here)."""
+    ssp = build_default_system(Path(out_dir), platforms=platforms)
     native = Path(out_dir) / NATIVE_SYSTEM_FILE
     from fmus.native_variants import FMI3_FOLDER
 
     fmi3 = sorted((Path(out_dir) / FMI3_FOLDER).glob("*.fmu")) + sorted((Path(out_dir) / FMI3_FOLDER).glob("*.ssp"))
     return sorted(Path(out_dir).glob("*.fmu")) + fmi3 + [ssp] + ([native] if native.exists() else [])
+
+
+#: Why an FMU of the project has no binary for a platform, by its kind.
+PYTHONFMU_PLATFORMS = ("pythonfmu FMU: it needs a CPython on the host, and pythonfmu's library and "
+                       "the project's loader shim are Linux x86-64 libraries")
+CONTAINER_PLATFORMS = "fmpy's container: its library where fmpy ships one and every nested FMU has a binary"
+
+
+def platform_lines(products: list[Path], skipped: dict[str, str]) -> list[str]:
+    """``tora-cosim build``'s one line per FMU: the platforms it got, and for the native
+    FMUs the platforms skipped and why (``skipped``: platform tuple -> reason)."""
+    import zipfile
+
+    from fmpy import read_model_description
+
+    lines = []
+    for path in products:
+        if path.suffix != ".fmu":
+            continue
+        with zipfile.ZipFile(path) as archive:
+            folders = sorted({name.split("/")[1] for name in archive.namelist()
+                              if name.startswith("binaries/") and name.count("/") >= 2 and not name.endswith("/")})
+        description = read_model_description(path, validate=False)
+        tool = description.generationTool or ""
+        got = ", ".join(folders) or "none"
+        name = path
+        if "pythonfmu" in tool.lower():
+            lines.append(f"{name}: platforms {got} ({PYTHONFMU_PLATFORMS})")
+        elif "container" in tool:
+            lines.append(f"{name}: platforms {got} ({CONTAINER_PLATFORMS})")
+        else:
+            left_out = "; ".join(f"{platform}: {reason}" for platform, reason in skipped.items())
+            lines.append(f"{name}: platforms {got}; skipped {left_out or 'none'}")
+    return lines
