@@ -13,7 +13,9 @@ targets, each with the FMI 2.0 and FMI 3.0 names of its binaries folder:
 A cross compiler can be named by ``TORA_COSIM_CC_<TUPLE>`` (e.g.
 ``TORA_COSIM_CC_X86_64_WINDOWS``).  Every target compiles with ``-ffp-contract=off``:
 no fused multiply-add where the target has one, so that a result does not depend on
-the compiler's choice (aarch64 would otherwise differ from x86-64 in the 13th digit).
+the compiler's choice.  (GCC in ISO C mode, ``-std=c99``, does not contract either; in
+GNU mode, or with clang, it does, and the aarch64 plant then leaves x86-64's results
+in the 9th digit over 5 s of an unstable open-loop run.)
 """
 
 from __future__ import annotations

@@ -354,3 +354,23 @@ def test_every_native_fmu_carries_a_binary_for_the_platform(built, platform):
             assert data[:4] == b"\x7fELF"
             machine = MACHINES[int.from_bytes(data[18:20], "little")]
             assert machine == {"x86_64-linux": "x86-64", "aarch64-linux": "AArch64"}[platform]
+
+
+def test_the_build_says_which_platforms_each_fmu_got(built):
+    """tora-cosim build's platform line per FMU (the build of the session had every
+    cross compiler, so no native FMU skipped a platform)."""
+    for platform in TUPLES:
+        platforms.require(platform)
+    from orchestrator.tora.system import platform_lines
+
+    products = sorted(built.glob("*.fmu")) + sorted((built / "fmi3").glob("*.fmu"))
+    lines = {line.split(": ", 1)[0]: line.split(": ", 1)[1] for line in platform_lines(products, {})}
+    assert lines[str(built / "ToraPlantNative.fmu")] == "platforms aarch64-linux, linux64, win64; skipped none"
+    assert lines[str(built / "fmi3" / "SsgfptControllerNative.fmu")] == (
+        "platforms aarch64-linux, x86_64-linux, x86_64-windows; skipped none")
+    assert lines[str(built / "ToraPlant.fmu")].startswith("platforms linux64 (pythonfmu FMU: it needs a CPython")
+    assert lines[str(built / "ToraClosedLoopNative.fmu")].startswith("platforms linux64, win64 (fmpy's container")
+    assert lines[str(built / "ToraClosedLoop.fmu")].startswith("platforms linux64 (fmpy's container")
+    skipped = platform_lines([built / "ToraPlantNative.fmu"], {"aarch64-linux": "no aarch64-linux-gnu-gcc"})
+    assert skipped == [f"{built / 'ToraPlantNative.fmu'}: platforms aarch64-linux, linux64, win64; "
+                       "skipped aarch64-linux: no aarch64-linux-gnu-gcc"]

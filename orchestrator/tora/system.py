@@ -248,7 +248,9 @@ def _cached_system() -> Path:
     sweep_up(folder.parent)  # what killed first uses left
     fresh = make_temp_folder(STAGE_PREFIX, dir=folder.parent)
     try:
-        build_default_system(fresh)
+        from ..compilers import HOST_PLATFORM
+
+        build_default_system(fresh, platforms=(HOST_PLATFORM,))  # it runs here: no cross binaries needed
         (fresh / "sources.sha256").write_text(digest + "\n")
         stale = make_temp_folder(".tora-stale-", dir=folder.parent)
         if folder.exists():
