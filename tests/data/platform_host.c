@@ -62,7 +62,6 @@ static const char *load_error(void) { return dlerror(); }
 #endif
 
 #define MAX_VARS 64
-#define MAX_STEPS 100000
 
 static int log_lines = 0;
 
@@ -87,52 +86,27 @@ static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String c
     log_lines++;
 }
 
-/* The FMI calls of one FMU, either version. */
+/* The FMI calls of one FMU, either version: field fmi2DoStep has type fmi2DoStepTYPE *. */
+#define FMI2_CALLS(X) X(2, Instantiate) X(2, SetupExperiment) X(2, EnterInitializationMode) \
+    X(2, ExitInitializationMode) X(2, SetReal) X(2, GetReal) X(2, SetInteger) X(2, GetInteger) X(2, SetBoolean) \
+    X(2, GetBoolean) X(2, DoStep) X(2, GetFMUstate) X(2, SetFMUstate) X(2, FreeFMUstate) \
+    X(2, SerializedFMUstateSize) X(2, SerializeFMUstate) X(2, DeSerializeFMUstate) X(2, Terminate) \
+    X(2, FreeInstance)
+#define FMI3_CALLS(X) X(3, InstantiateCoSimulation) X(3, EnterInitializationMode) X(3, ExitInitializationMode) \
+    X(3, SetFloat64) X(3, GetFloat64) X(3, SetInt32) X(3, GetInt32) X(3, SetBoolean) X(3, GetBoolean) \
+    X(3, DoStep) X(3, GetFMUState) X(3, SetFMUState) X(3, FreeFMUState) X(3, SerializedFMUStateSize) \
+    X(3, SerializeFMUState) X(3, DeserializeFMUState) X(3, Terminate) X(3, FreeInstance)
+#define FIELD(version, name) fmi##version##name##TYPE *fmi##version##name;
+
 typedef struct {
     int version;
     char token[256];
     char resources[4096];
-    fmi2InstantiateTYPE *i2;
-    fmi2SetupExperimentTYPE *setup2;
-    fmi2EnterInitializationModeTYPE *enter2;
-    fmi2ExitInitializationModeTYPE *exit2;
-    fmi2SetRealTYPE *set_r2;
-    fmi2GetRealTYPE *get_r2;
-    fmi2SetIntegerTYPE *set_i2;
-    fmi2GetIntegerTYPE *get_i2;
-    fmi2SetBooleanTYPE *set_b2;
-    fmi2GetBooleanTYPE *get_b2;
-    fmi2DoStepTYPE *step2;
-    fmi2GetFMUstateTYPE *get_s2;
-    fmi2SetFMUstateTYPE *set_s2;
-    fmi2FreeFMUstateTYPE *free_s2;
-    fmi2SerializedFMUstateSizeTYPE *size_s2;
-    fmi2SerializeFMUstateTYPE *ser_s2;
-    fmi2DeSerializeFMUstateTYPE *deser_s2;
-    fmi2TerminateTYPE *term2;
-    fmi2FreeInstanceTYPE *free2;
-    fmi3InstantiateCoSimulationTYPE *i3;
-    fmi3EnterInitializationModeTYPE *enter3;
-    fmi3ExitInitializationModeTYPE *exit3;
-    fmi3SetFloat64TYPE *set_r3;
-    fmi3GetFloat64TYPE *get_r3;
-    fmi3SetInt32TYPE *set_i3;
-    fmi3GetInt32TYPE *get_i3;
-    fmi3SetBooleanTYPE *set_b3;
-    fmi3GetBooleanTYPE *get_b3;
-    fmi3DoStepTYPE *step3;
-    fmi3GetFMUStateTYPE *get_s3;
-    fmi3SetFMUStateTYPE *set_s3;
-    fmi3FreeFMUStateTYPE *free_s3;
-    fmi3SerializedFMUStateSizeTYPE *size_s3;
-    fmi3SerializeFMUStateTYPE *ser_s3;
-    fmi3DeserializeFMUStateTYPE *deser_s3;
-    fmi3TerminateTYPE *term3;
-    fmi3FreeInstanceTYPE *free3;
+    FMI2_CALLS(FIELD)
+    FMI3_CALLS(FIELD)
 } Fmu;
 
 static fmi2CallbackFunctions callbacks = {logger2, calloc, free, NULL, NULL};
-
 static FILE *jobs;
 
 static const char *token(void)
@@ -184,23 +158,11 @@ static void read_fmu(Fmu *f)
         fprintf(stderr, "cannot load %s: %s\n", path, load_error());
         exit(2);
     }
+#define LOAD_CALL(version, name) LOAD(fmi##version##name, "fmi" #version #name);
     if (f->version == 2) {
-        LOAD(i2, "fmi2Instantiate"); LOAD(setup2, "fmi2SetupExperiment");
-        LOAD(enter2, "fmi2EnterInitializationMode"); LOAD(exit2, "fmi2ExitInitializationMode");
-        LOAD(set_r2, "fmi2SetReal"); LOAD(get_r2, "fmi2GetReal"); LOAD(set_i2, "fmi2SetInteger");
-        LOAD(get_i2, "fmi2GetInteger"); LOAD(set_b2, "fmi2SetBoolean"); LOAD(get_b2, "fmi2GetBoolean");
-        LOAD(step2, "fmi2DoStep"); LOAD(get_s2, "fmi2GetFMUstate"); LOAD(set_s2, "fmi2SetFMUstate");
-        LOAD(free_s2, "fmi2FreeFMUstate"); LOAD(size_s2, "fmi2SerializedFMUstateSize");
-        LOAD(ser_s2, "fmi2SerializeFMUstate"); LOAD(deser_s2, "fmi2DeSerializeFMUstate");
-        LOAD(term2, "fmi2Terminate"); LOAD(free2, "fmi2FreeInstance");
+        FMI2_CALLS(LOAD_CALL)
     } else {
-        LOAD(i3, "fmi3InstantiateCoSimulation"); LOAD(enter3, "fmi3EnterInitializationMode");
-        LOAD(exit3, "fmi3ExitInitializationMode"); LOAD(set_r3, "fmi3SetFloat64"); LOAD(get_r3, "fmi3GetFloat64");
-        LOAD(set_i3, "fmi3SetInt32"); LOAD(get_i3, "fmi3GetInt32"); LOAD(set_b3, "fmi3SetBoolean");
-        LOAD(get_b3, "fmi3GetBoolean"); LOAD(step3, "fmi3DoStep"); LOAD(get_s3, "fmi3GetFMUState");
-        LOAD(set_s3, "fmi3SetFMUState"); LOAD(free_s3, "fmi3FreeFMUState");
-        LOAD(size_s3, "fmi3SerializedFMUStateSize"); LOAD(ser_s3, "fmi3SerializeFMUState");
-        LOAD(deser_s3, "fmi3DeserializeFMUState"); LOAD(term3, "fmi3Terminate"); LOAD(free3, "fmi3FreeInstance");
+        FMI3_CALLS(LOAD_CALL)
     }
 }
 
@@ -208,38 +170,38 @@ static void *instantiate(const Fmu *f, const char *name, const char *guid, int l
 {
     const char *resources = strcmp(f->resources, "-") == 0 ? NULL : f->resources;
     if (f->version == 2)
-        return f->i2(name, fmi2CoSimulation, guid, resources, &callbacks, fmi2False,
+        return f->fmi2Instantiate(name, fmi2CoSimulation, guid, resources, &callbacks, fmi2False,
                      logging ? fmi2True : fmi2False);
-    return f->i3(name, guid, resources, fmi3False, logging ? fmi3True : fmi3False, fmi3False, fmi3False, NULL, 0, NULL,
+    return f->fmi3InstantiateCoSimulation(name, guid, resources, fmi3False, logging ? fmi3True : fmi3False, fmi3False, fmi3False, NULL, 0, NULL,
                  logger3, NULL);
 }
 
 static int enter_init(const Fmu *f, void *c)
 {
     if (f->version == 2) {
-        int status = f->setup2(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
-        return status > (int)fmi2Warning ? status : (int)f->enter2(c);
+        int status = f->fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+        return status > (int)fmi2Warning ? status : (int)f->fmi2EnterInitializationMode(c);
     }
-    return f->enter3(c, fmi3False, 0.0, 0.0, fmi3False, 0.0);
+    return f->fmi3EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0);
 }
 
-static int exit_init(const Fmu *f, void *c) { return f->version == 2 ? f->exit2(c) : f->exit3(c); }
+static int exit_init(const Fmu *f, void *c) { return f->version == 2 ? f->fmi2ExitInitializationMode(c) : f->fmi3ExitInitializationMode(c); }
 
 /* Set or get one value of type kind ('r', 'i', 'b'); the value travels as a double. */
 static int set_value(const Fmu *f, void *c, char kind, unsigned vr, double value)
 {
     if (kind == 'r')
-        return f->version == 2 ? f->set_r2(c, &vr, 1, &value) : f->set_r3(c, &vr, 1, &value, 1);
+        return f->version == 2 ? f->fmi2SetReal(c, &vr, 1, &value) : f->fmi3SetFloat64(c, &vr, 1, &value, 1);
     if (kind == 'i') {
         int integer = (int)value;
-        return f->version == 2 ? f->set_i2(c, &vr, 1, &integer) : f->set_i3(c, &vr, 1, &integer, 1);
+        return f->version == 2 ? f->fmi2SetInteger(c, &vr, 1, &integer) : f->fmi3SetInt32(c, &vr, 1, &integer, 1);
     }
     if (f->version == 2) {
         fmi2Boolean flag = value != 0.0;
-        return f->set_b2(c, &vr, 1, &flag);
+        return f->fmi2SetBoolean(c, &vr, 1, &flag);
     } else {
         fmi3Boolean flag = value != 0.0;
-        return f->set_b3(c, &vr, 1, &flag, 1);
+        return f->fmi3SetBoolean(c, &vr, 1, &flag, 1);
     }
 }
 
@@ -247,20 +209,20 @@ static int get_value(const Fmu *f, void *c, char kind, unsigned vr, double *valu
 {
     int status;
     if (kind == 'r')
-        return f->version == 2 ? f->get_r2(c, &vr, 1, value) : f->get_r3(c, &vr, 1, value, 1);
+        return f->version == 2 ? f->fmi2GetReal(c, &vr, 1, value) : f->fmi3GetFloat64(c, &vr, 1, value, 1);
     if (kind == 'i') {
         int integer = 0;
-        status = f->version == 2 ? f->get_i2(c, &vr, 1, &integer) : f->get_i3(c, &vr, 1, &integer, 1);
+        status = f->version == 2 ? f->fmi2GetInteger(c, &vr, 1, &integer) : f->fmi3GetInt32(c, &vr, 1, &integer, 1);
         *value = integer;
         return status;
     }
     if (f->version == 2) {
         fmi2Boolean flag = 0;
-        status = f->get_b2(c, &vr, 1, &flag);
+        status = f->fmi2GetBoolean(c, &vr, 1, &flag);
         *value = flag ? 1.0 : 0.0;
     } else {
         fmi3Boolean flag = 0;
-        status = f->get_b3(c, &vr, 1, &flag, 1);
+        status = f->fmi3GetBoolean(c, &vr, 1, &flag, 1);
         *value = flag ? 1.0 : 0.0;
     }
     return status;
@@ -271,17 +233,22 @@ static int do_step(const Fmu *f, void *c, double t, double h)
     fmi3Boolean event = fmi3False, terminate = fmi3False, early = fmi3False;
     fmi3Float64 last = 0.0;
     if (f->version == 2)
-        return f->step2(c, t, h, fmi2True);
-    return f->step3(c, t, h, fmi3True, &event, &terminate, &early, &last);
+        return f->fmi2DoStep(c, t, h, fmi2True);
+    return f->fmi3DoStep(c, t, h, fmi3True, &event, &terminate, &early, &last);
+}
+
+static void discard(const Fmu *f, void *c)
+{
+    if (f->version == 2)
+        f->fmi2FreeInstance(c);
+    else
+        f->fmi3FreeInstance(c);
 }
 
 static int terminate_and_free(const Fmu *f, void *c)
 {
-    int status = f->version == 2 ? f->term2(c) : f->term3(c);
-    if (f->version == 2)
-        f->free2(c);
-    else
-        f->free3(c);
+    int status = f->version == 2 ? f->fmi2Terminate(c) : f->fmi3Terminate(c);
+    discard(f, c);
     return status;
 }
 
@@ -365,7 +332,7 @@ static int read_row(FILE *in, double *row, int n)
     return 1;
 }
 
-static void job_refset(void)
+static void job_refset(void) /* see the top of the file for each job's arguments */
 {
     Fmu f;
     Vars sets, inputs, outputs;
@@ -508,37 +475,37 @@ static void job_state(void)
         CHECK(do_step(&f, c, k * h, h), "do step");
     print_values(&f, c, "saved", &outputs);
     if (f.version == 2) {
-        CHECK(f.get_s2(c, (fmi2FMUstate *)&state), "get state");
-        CHECK(f.size_s2(c, state, &size), "serialized size");
+        CHECK(f.fmi2GetFMUstate(c, (fmi2FMUstate *)&state), "get state");
+        CHECK(f.fmi2SerializedFMUstateSize(c, state, &size), "serialized size");
     } else {
-        CHECK(f.get_s3(c, (fmi3FMUState *)&state), "get state");
-        CHECK(f.size_s3(c, state, &size), "serialized size");
+        CHECK(f.fmi3GetFMUState(c, (fmi3FMUState *)&state), "get state");
+        CHECK(f.fmi3SerializedFMUStateSize(c, state, &size), "serialized size");
     }
     bytes = (unsigned char *)malloc(size);
     if (bytes == NULL)
         exit(2);
-    CHECK(f.version == 2 ? f.ser_s2(c, state, (fmi2Byte *)bytes, size) : f.ser_s3(c, state, bytes, size), "serialize");
+    CHECK(f.version == 2 ? f.fmi2SerializeFMUstate(c, state, (fmi2Byte *)bytes, size) : f.fmi3SerializeFMUState(c, state, bytes, size), "serialize");
     printf("state bytes %lu\n", (unsigned long)size);
     for (int round = 0; round < 3; round++) {
         if (round == 1)
-            CHECK(f.version == 2 ? f.set_s2(c, state) : f.set_s3(c, state), "set state");
+            CHECK(f.version == 2 ? f.fmi2SetFMUstate(c, state) : f.fmi3SetFMUState(c, state), "set state");
         if (round == 2) {
             if (f.version == 2)
-                CHECK(f.deser_s2(c, (const fmi2Byte *)bytes, size, (fmi2FMUstate *)&restored), "deserialize");
+                CHECK(f.fmi2DeSerializeFMUstate(c, (const fmi2Byte *)bytes, size, (fmi2FMUstate *)&restored), "deserialize");
             else
-                CHECK(f.deser_s3(c, bytes, size, (fmi3FMUState *)&restored), "deserialize");
-            CHECK(f.version == 2 ? f.set_s2(c, restored) : f.set_s3(c, restored), "set deserialized state");
+                CHECK(f.fmi3DeserializeFMUState(c, bytes, size, (fmi3FMUState *)&restored), "deserialize");
+            CHECK(f.version == 2 ? f.fmi2SetFMUstate(c, restored) : f.fmi3SetFMUState(c, restored), "set deserialized state");
         }
         for (long k = first; k < first + second; k++)
             CHECK(do_step(&f, c, k * h, h), "do step");
         print_values(&f, c, round == 0 ? "a" : round == 1 ? "b" : "c", &outputs);
     }
     if (f.version == 2) {
-        CHECK(f.free_s2(c, (fmi2FMUstate *)&state), "free state");
-        CHECK(f.free_s2(c, (fmi2FMUstate *)&restored), "free state");
+        CHECK(f.fmi2FreeFMUstate(c, (fmi2FMUstate *)&state), "free state");
+        CHECK(f.fmi2FreeFMUstate(c, (fmi2FMUstate *)&restored), "free state");
     } else {
-        CHECK(f.free_s3(c, (fmi3FMUState *)&state), "free state");
-        CHECK(f.free_s3(c, (fmi3FMUState *)&restored), "free state");
+        CHECK(f.fmi3FreeFMUState(c, (fmi3FMUState *)&state), "free state");
+        CHECK(f.fmi3FreeFMUState(c, (fmi3FMUState *)&restored), "free state");
     }
     free(bytes);
     CHECK(terminate_and_free(&f, c), "terminate");
@@ -567,14 +534,6 @@ static void *fresh(const Fmu *f, int initialized)
     return c;
 }
 
-static void discard(const Fmu *f, void *c)
-{
-    if (f->version == 2)
-        f->free2(c);
-    else
-        f->free3(c);
-}
-
 static void job_refuse(void)
 {
     Fmu f;
@@ -601,7 +560,7 @@ static void job_refuse(void)
     REFUSE("set-fixed-parameter-after-initialization", set_value(&f, c, 'r', fixed, 1.0));
     discard(&f, c);
     c = fresh(&f, 1);
-    CHECK(f.version == 2 ? f.term2(c) : f.term3(c), "terminate");
+    CHECK(f.version == 2 ? f.fmi2Terminate(c) : f.fmi3Terminate(c), "terminate");
     REFUSE("step-after-terminate", do_step(&f, c, 0.0, h));
     discard(&f, c);
     printf("done refuse\n");
