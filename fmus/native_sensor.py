@@ -16,6 +16,9 @@ import sys
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import ModuleType
+from typing import Sequence
+
+from orchestrator.compilers import Platform
 
 from .native_build import FMU_FOLDER, NativeBuildError, NativeFmu, build_native, describe, render_variable_table
 
@@ -89,10 +92,12 @@ def sensor_fmu() -> FeedthroughFmu:
     return _sensor()
 
 
-def build_native_sensor(out_dir: Path, cc: str | None = None, version: str = "2.0") -> Path:
-    """Build ToraSensorNative.fmu (FMI ``version``) into out_dir and return its path
-    (see fmus.native_build.build_native: CompilerNotFound without a C compiler)."""
-    return build_native(sensor_fmu(), out_dir, cc, version)
+def build_native_sensor(out_dir: Path, cc: str | None = None, version: str = "2.0",
+                        platforms: Sequence[Platform] | None = None) -> Path:
+    """Build ToraSensorNative.fmu (FMI ``version``, for ``platforms``) into out_dir and
+    return its path (see fmus.native_build.build_native: CompilerNotFound without a C
+    compiler)."""
+    return build_native(sensor_fmu(), out_dir, cc, version, platforms)
 
 
 if __name__ == "__main__":

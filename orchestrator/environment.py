@@ -10,12 +10,14 @@ import os
 from pathlib import Path
 
 __all__ = [
-    "MAX_FMU_BYTES_VARIABLE", "MAX_XML_BYTES_VARIABLE", "PURE_PYTHON_VARIABLE", "pure_python_requested",
+    "COMPILER_VARIABLE_PREFIX", "MAX_FMU_BYTES_VARIABLE", "MAX_XML_BYTES_VARIABLE", "PURE_PYTHON_VARIABLE", "pure_python_requested",
     "user_cache_root",
 ]
 
 #: Set to anything but "" or "0": step in Python, never with the C kernel.
 PURE_PYTHON_VARIABLE = "ORCHESTRATOR_PURE_PYTHON"
+#: + a platform tuple (upper case, "_" for "-"): the C compiler for that platform.
+COMPILER_VARIABLE_PREFIX = "ORCHESTRATOR_CC_"
 #: Bytes an unpacked FMU may hold (orchestrator.archives).
 MAX_FMU_BYTES_VARIABLE = "ORCHESTRATOR_MAX_FMU_BYTES"
 #: Bytes an SSD, parameter values file or model description may hold (orchestrator.archives).
