@@ -204,7 +204,7 @@ def _add_check(sub) -> None:
 
 
 def _check(args) -> int:
-    from .references import check_against_references
+    from .reference_check import check_against_references
 
     selection = {"model": args.model, "scenario": args.scenario, "mode": args.mode}
     text, passed = check_against_references(args.result, args.reference, args.instance, args.atol, args.rtol, selection,

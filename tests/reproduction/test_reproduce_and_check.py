@@ -8,7 +8,7 @@ import pytest
 from orchestrator.api import simulate
 from orchestrator.check import check_result
 from orchestrator.tora.cli import main
-from orchestrator.tora.references import default_references
+from orchestrator.tora.reference_check import default_references
 
 
 @pytest.fixture(scope="module")
