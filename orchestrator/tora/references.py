@@ -152,7 +152,9 @@ def _literal(value: object) -> str:
 def start_values(model: ReferenceModel, scenario: str, mode: str, fmu: Path) -> dict[str, str]:
     """What ``--start-values`` gives the FMU alone: the scenario's and the mode's values
     that differ from the FMU's own defaults, under the FMU's own names (a block) or the
-    container's (the closed loop)."""
+    container's (the closed loop); the plants' open-loop set has its own start."""
+    if (scenario, mode) == (OPEN_LOOP_SCENARIO, OPEN_LOOP_MODE):
+        return dict(OPEN_LOOP_START)
     values = {**OVERRIDES[scenario], MODE_PARAMETER: MODES[mode]}
     if model.instance is not None:
         prefix = f"{model.instance}."
