@@ -11,7 +11,8 @@
  * into `values` or scatters into it by an index array (ints become doubles).
  *
  * Gauss-Seidel: per slave in order, set, doStep(t_k, h), get.  Jacobi: all set, all
- * doStep, all get.  t_k = t0 + k * h.  A status above fmi2Warning stops at once and
+ * doStep, all get, then each direct-feedthrough slave (System.feedthrough, in system
+ * order) set and get again, without a step.  t_k = t0 + k * h.  A status above fmi2Warning stops at once and
  * says which slave, which call and what status.
  *
  * An FMI 3.0 slave (Slave.fmi3) takes fmi3Set/GetFloat64, Int32 (an int like
@@ -67,6 +68,8 @@ typedef struct {
     double t0, h;
     double *values;
     size_t n_values;
+    size_t n_feedthrough;            /* Jacobi only: slaves set and read again after the gets */
+    const int *feedthrough;
 } System;
 
 typedef struct {
@@ -179,6 +182,9 @@ static int step(const System *sys, double t, Failure *failure)
             if (!do_step(sys, s, t, failure)) return 0;
         for (int s = 0; s < n; s++)
             if (!get_outputs(sys, s, failure)) return 0;
+        for (size_t f = 0; f < sys->n_feedthrough; f++)
+            if (!set_inputs(sys, sys->feedthrough[f], failure) || !get_outputs(sys, sys->feedthrough[f], failure))
+                return 0;
     } else {
         for (int s = 0; s < n; s++)
             if (!set_inputs(sys, s, failure) || !do_step(sys, s, t, failure) || !get_outputs(sys, s, failure))

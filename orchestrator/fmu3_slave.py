@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .feedthrough import declares_feedthrough
 from .fmu_slave import FmuError, FmuRefused, FmuSlave, extracted, parse_value, read_fmu_description
 from .protocol import MasterError, SimulationTerminated, StepFailed
 
@@ -167,6 +168,7 @@ class Fmu3Slave(FmuSlave):
         if not self.description.fmiVersion.startswith("3."):
             raise FmuError(f"{self.path}: an FMI {self.description.fmiVersion} FMU, not FMI 3.0")
         self.variables = {v.name: v for v in self.description.modelVariables}
+        self.direct_feedthrough = declares_feedthrough(self.description)  # see orchestrator.feedthrough
         order = {"Float64": 0, "Int32": 1, "Boolean": 2}
         outputs = [v for v in self.description.modelVariables
                    if v.causality == "output" and v.type in order and not v.dimensions]

@@ -18,6 +18,7 @@ from typing import Sequence
 import numpy as np
 
 from .archives import MAX_XML_BYTES, check_member_name, extracted, read_member, remove_extracted
+from .feedthrough import declares_feedthrough
 from .literals import parse_integer, parse_real
 from .protocol import MasterError, StepFailed, did_you_mean
 
@@ -197,6 +198,7 @@ class FmuSlave:
         self.name = name
         self.description = read_fmu_description(self.path)
         self.variables = {v.name: v for v in self.description.modelVariables}
+        self.direct_feedthrough = declares_feedthrough(self.description)  # see orchestrator.feedthrough
         # Outputs grouped by type, Reals first (as fmpy's own result files have them);
         # String outputs have no place in a numeric result.
         order = {"Real": 0, "Integer": 1, "Enumeration": 1, "Boolean": 2}

@@ -54,7 +54,11 @@ class Execution:
 
     ``algorithm="gauss-seidel"`` steps the slaves in the given order, each with the
     newest outputs of the ones before it; ``"jacobi"`` steps all with the values of
-    the previous communication point, then moves values.
+    the previous communication point, then moves values.  Under Jacobi (and at
+    initialization) a slave with ``direct_feedthrough`` (an output declared to depend
+    on an input: :mod:`orchestrator.feedthrough`) then, in system order, takes its
+    inputs from the new values and its outputs are read again, without a step, so a
+    feedthrough block (a sensor) adds no step of delay.
     """
 
     def __init__(
@@ -82,6 +86,9 @@ class Execution:
                 raise MasterError(f"two instances are named {slave.name!r}")
             self._by_name[slave.name] = slave
         self.columns, self.values, self._gathers, self._wiring = self._wire(list(connections))
+        #: Indices of the slaves whose inputs are set again after the outputs are read.
+        self.feedthrough = [index for index, slave in enumerate(self.slaves)
+                            if getattr(slave, "direct_feedthrough", False) is True and slave.inputs.size]
         self._kernels: dict = {}
         self._slaves_ahead: int | None = None
         self._failure: StepFailed | None = None  # a failed step: no further step until restore
@@ -186,6 +193,7 @@ class Execution:
                     slave.write_inputs()
             for slave in self.slaves:
                 slave.read_outputs()
+            self._pass_through()
             if np.array_equal(before, self.values, equal_nan=True):
                 break
         else:
@@ -193,9 +201,19 @@ class Execution:
         for slave in self.slaves:
             slave.exit_initialization()
             slave.read_outputs()
+        self._pass_through()
         self.step_index = 0
         for observer in self.observers:
             observer.started(self.columns, self.types, self.start_time, self.values, self.total_steps)
+
+    def _pass_through(self) -> None:
+        """Each feedthrough slave, in system order: inputs from the values, outputs read again."""
+        for index in self.feedthrough:
+            slave, gather = self.slaves[index], self._gathers[index]
+            if gather is not None:
+                self.values.take(gather, out=slave.inputs)
+            slave.write_inputs()
+            slave.read_outputs()
 
     # -- stepping ---------------------------------------------------------------------------
     @property
@@ -300,7 +318,7 @@ class Execution:
         if key not in self._kernels:
             self._kernels[key] = stepper.kernel_for(
                 self.slaves, self._wiring, self.values, self.algorithm == "jacobi", self.start_time,
-                self.step_size, lean,
+                self.step_size, lean, feedthrough=self.feedthrough,
             )
         return self._kernels[key]
 
@@ -372,6 +390,7 @@ class Execution:
         take = values.take
         t0, h = self.start_time, self.step_size
         jacobi = self.algorithm == "jacobi"
+        feedthrough = [plan[index] for index in self.feedthrough] if jacobi else []
         k = self.step_index
         ending = None  # a SimulationTerminated: the step is completed, then the run ends
         try:
@@ -389,6 +408,11 @@ class Execution:
                         except SimulationTerminated as request:
                             ending = ending or request
                     for _, _, _, _, read in plan:
+                        read()
+                    for gather, inputs, write, _, read in feedthrough:  # no step: outputs of the new inputs
+                        if gather is not None:
+                            take(gather, out=inputs)
+                        write()
                         read()
                 else:
                     for gather, inputs, write, do_step, read in plan:

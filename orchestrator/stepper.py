@@ -59,7 +59,8 @@ class _Slave(ctypes.Structure):
 class _System(ctypes.Structure):
     _fields_ = [("n_slaves", ctypes.c_size_t), ("slaves", ctypes.POINTER(_Slave)), ("jacobi", ctypes.c_int),
                 ("t0", ctypes.c_double), ("h", ctypes.c_double), ("values", ctypes.c_void_p),
-                ("n_values", ctypes.c_size_t)]
+                ("n_values", ctypes.c_size_t), ("n_feedthrough", ctypes.c_size_t),
+                ("feedthrough", ctypes.c_void_p)]
 
 
 class _Failure(ctypes.Structure):
@@ -193,9 +194,11 @@ def _intact(library: Path) -> bool:
 
 # -- the kernel ------------------------------------------------------------------------------------
 def kernel_for(slaves: Sequence, wiring: Sequence, values: np.ndarray, jacobi: bool, start_time: float,
-               step_size: float, lean: bool) -> "Kernel | None":
+               step_size: float, lean: bool, feedthrough: Sequence[int] = ()) -> "Kernel | None":
     """A Kernel for these slaves, or None: then the Python loop runs.  ``wiring`` has
-    per slave (offset of its outputs in ``values``, value index of each input)."""
+    per slave (offset of its outputs in ``values``, value index of each input);
+    ``feedthrough`` the slaves whose inputs are set and outputs read again after a
+    Jacobi step (Execution.feedthrough)."""
     if os.environ.get("TORA_COSIM_PURE_PYTHON", "") not in ("", "0"):
         return None
     calls = []
@@ -208,7 +211,7 @@ def kernel_for(slaves: Sequence, wiring: Sequence, values: np.ndarray, jacobi: b
     lib = library()
     if lib is None:
         return None
-    return Kernel(lib, slaves, calls, wiring, values, jacobi, start_time, step_size, lean)
+    return Kernel(lib, slaves, calls, wiring, values, jacobi, start_time, step_size, lean, feedthrough)
 
 
 class Kernel:
@@ -216,7 +219,8 @@ class Kernel:
     references, index arrays and buffers.  ``rows`` (CHUNK x values) receives the
     values after each step unless ``lean``."""
 
-    def __init__(self, lib, slaves, calls, wiring, values, jacobi, start_time, step_size, lean) -> None:
+    def __init__(self, lib, slaves, calls, wiring, values, jacobi, start_time, step_size, lean,
+                 feedthrough: Sequence[int] = ()) -> None:
         self.slaves = list(slaves)
         self.rows = None if lean else np.empty((CHUNK, values.size))
         self.max_chunk = CHUNK
@@ -244,8 +248,10 @@ class Kernel:
             entry.gets = ctypes.cast(ctypes.addressof(array) + len(sets) * ctypes.sizeof(_Call), ctypes.POINTER(_Call))
             self._names.append([c[0] for c in sets] + [c[0] for c in gets])
         self._table = table
+        self._feedthrough = np.asarray(feedthrough if jacobi else (), dtype=np.intc)
         self._system = _System(len(self.slaves), table, int(jacobi), start_time, step_size,
-                               values.ctypes.data, values.size)
+                               values.ctypes.data, values.size, self._feedthrough.size,
+                               self._feedthrough.ctypes.data if self._feedthrough.size else None)
         self._failure = _Failure()
         self._rows_pointer = None if self.rows is None else self.rows.ctypes.data
         self._run = lib.tora_cosim_run

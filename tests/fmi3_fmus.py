@@ -91,15 +91,22 @@ def fmi3_description(identifier: str, *, cosimulation: bool = True, clocks: bool
 """
 
 
-def fmi2_description(identifier: str) -> str:
-    """The FMI 2.0 modelDescription.xml of the probe's FMI 2.0 build."""
+def fmi2_description(identifier: str, dependencies: bool = True) -> str:
+    """The FMI 2.0 modelDescription.xml of the probe's FMI 2.0 build: its outputs'
+    dependencies as the FMI 3.0 one declares them (y on u, count on n, flag_out on
+    flag: the C code computes them when an input is set), or, with ``dependencies``
+    False, no dependencies attribute (the master then leaves the feedthrough alone)."""
     lines, index = [], {}
     for position, (name, vr, kind, causality, variability, start) in enumerate(VARIABLES, start=1):
         index[vr] = position
         start_attribute = f' start="{start}"' if start is not None else ""
         lines.append(f'    <ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}"'
                      f' variability="{variability}"><{FMI2_TYPES[kind]}{start_attribute}/></ScalarVariable>')
-    outputs = "\n".join(f'      <Unknown index="{index[vr]}"/>' for vr in OUTPUT_DEPENDENCIES)
+    def declared(d: str) -> str:
+        listed = " ".join(str(index[int(vr)]) for vr in d.split())
+        return f' dependencies="{listed}"' if dependencies else ""
+
+    outputs = "\n".join(f'      <Unknown index="{index[vr]}"{declared(d)}/>' for vr, d in OUTPUT_DEPENDENCIES.items())
     unknowns = "\n".join(f'      <Unknown index="{index[vr]}"/>' for vr in OUTPUT_DEPENDENCIES)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="{identifier}" guid="{TOKEN}"
@@ -133,7 +140,8 @@ def _zip(fmu: Path, description: str, binary: Path | None, member: str | None) -
 def build_probes(folder: Path) -> dict[str, Path]:
     """Every probe FMU in ``folder``: name -> path.
 
-    Probe3 (FMI 3.0), Probe2 (FMI 2.0, the same C code), Probe3NoState (no FMU state),
+    Probe3 (FMI 3.0), Probe2 (FMI 2.0, the same C code), Probe2Undeclared (Probe2 without
+    the outputs' dependencies), Probe3NoState (no FMU state),
     Probe3CsOnly (a binary without the functions of the other interfaces),
     and the ones to refuse: Probe3Clocked, Probe3Scheduled, Probe3ModelExchange."""
     from fmpy import platform, platform_tuple, sharedLibraryExtension
@@ -159,4 +167,7 @@ def build_probes(folder: Path) -> dict[str, Path]:
     fmi3("Probe3ModelExchange", cosimulation=False, model_exchange=True)
     member = f"binaries/{platform}/Probe2{sharedLibraryExtension}"
     fmus["Probe2"] = _zip(folder / "Probe2.fmu", fmi2_description("Probe2"), binary2, member)
+    member = f"binaries/{platform}/Probe2Undeclared{sharedLibraryExtension}"
+    fmus["Probe2Undeclared"] = _zip(folder / "Probe2Undeclared.fmu", fmi2_description("Probe2Undeclared", False),
+                                    binary2, member)
     return fmus
