@@ -109,6 +109,9 @@ def _build_into(stage: Path, native: bool) -> None:
         write_ssp(stage / FMI3_FOLDER / NATIVE_SYSTEM_FILE, system)
         build_system_fmu(system, stage / FMI3_FOLDER, JACOBI_PARAMETER_SET, fmi_version="3.0")
     write_closed_loop(stage / SYSTEM_FILE, "ToraClosedLoop", fmus, INSTANCE_OF_MODEL)
+    from .sensed import write_sensed_systems
+
+    write_sensed_systems(stage, fmus)  # plant -> sensor -> controller, where the sensor FMUs were built
 
 
 def _publish(stage: Path, out_dir: Path, native: bool) -> None:
@@ -126,6 +129,10 @@ def _publish(stage: Path, out_dir: Path, native: bool) -> None:
             if path.is_dir():
                 remove_tree(out_dir / path.name)
             os.replace(path, out_dir / path.name)
+        from .sensed import NATIVE_SENSED_SYSTEM_FILE
+
+        if native and NATIVE_SENSED_SYSTEM_FILE not in {path.name for path in products}:
+            (out_dir / NATIVE_SENSED_SYSTEM_FILE).unlink(missing_ok=True)
         if native and NATIVE_SYSTEM_FILE not in {path.name for path in products}:
             (out_dir / NATIVE_SYSTEM_FILE).unlink(missing_ok=True)
             (out_dir / NATIVE_SYSTEM_FILE).with_suffix(".fmu").unlink(missing_ok=True)
@@ -173,27 +180,36 @@ def closed_loop_system(name: str, fmus: dict[str, Path], instance_of_model: dict
 
 #: ``--system native``: the all-native system (both FMUs in C) of the user cache.
 NATIVE_SHORTHAND = "native"
+#: ``--system sensed`` / ``sensed-native``: the sensed loops (orchestrator/tora/sensed.py) of the user cache.
+SENSED_SHORTHANDS = {"sensed": False, "sensed-native": True}
 
 
 def resolve_system(system: str | Path | None) -> Path:
     """The system file a user named: a path as given, None for the default system, or
-    the shorthand ``native`` (when no file of that name exists) for the all-native one."""
+    the shorthand ``native`` (when no file of that name exists) for the all-native one,
+    ``sensed`` / ``sensed-native`` for the sensed loops."""
     if system is None:
         return default_system()
     if str(system) == NATIVE_SHORTHAND and not Path(system).exists():
         return default_system(native=True)
+    if str(system) in SENSED_SHORTHANDS and not Path(system).exists():
+        return default_system(native=SENSED_SHORTHANDS[str(system)], sensed=True)
     return Path(system)
 
 
-def default_system(build_dir: Path | None = None, native: bool = False) -> Path:
-    """The default system file (with ``native``: ToraClosedLoopNative.ssp), built first
-    if it is missing or stale.
+def default_system(build_dir: Path | None = None, native: bool = False, sensed: bool = False) -> Path:
+    """The default system file (with ``native``: ToraClosedLoopNative.ssp; with
+    ``sensed``: ToraClosedLoopSensed[Native].ssp), built first if it is missing or stale.
 
     Without ``build_dir`` it lives in the per-user cache, never in the caller's
     working folder: ``$XDG_CACHE_HOME/tora-cosim/<version>/build/`` (default
     ``~/.cache/tora-cosim/<version>/build/``), rebuilt when the FMU sources change.
     ``tora-cosim build --out DIR`` puts the FMUs where a user wants them."""
     name = NATIVE_SYSTEM_FILE if native else SYSTEM_FILE
+    if sensed:
+        from .sensed import NATIVE_SENSED_SYSTEM_FILE, SENSED_SYSTEM_FILE
+
+        name = NATIVE_SENSED_SYSTEM_FILE if native else SENSED_SYSTEM_FILE
     if build_dir is not None:
         path = Path(build_dir) / name
         if not path.exists():
@@ -263,4 +279,8 @@ def build_products(out_dir: Path = DEFAULT_BUILD_DIR) -> list[Path]:
     from fmus.native_variants import FMI3_FOLDER
 
     fmi3 = sorted((Path(out_dir) / FMI3_FOLDER).glob("*.fmu")) + sorted((Path(out_dir) / FMI3_FOLDER).glob("*.ssp"))
-    return sorted(Path(out_dir).glob("*.fmu")) + fmi3 + [ssp] + ([native] if native.exists() else [])
+    from .sensed import NATIVE_SENSED_SYSTEM_FILE, SENSED_SYSTEM_FILE
+
+    sensed = [Path(out_dir) / name for name in (SENSED_SYSTEM_FILE, NATIVE_SENSED_SYSTEM_FILE)]
+    return (sorted(Path(out_dir).glob("*.fmu")) + fmi3 + [ssp] + ([native] if native.exists() else [])
+            + [path for path in sensed if path.exists()])
