@@ -148,13 +148,29 @@ def _add_reproduce(sub) -> None:
                    help="Ac values of the map (negative: write --map-gains=-3:-0.5:6)")
     p.add_argument("--map-factors", default=None, metavar="START:STOP:COUNT",
                    help="model-error factors of the map (approximate = factor x exact parameters)")
+    p.add_argument("--robustness", action="store_true",
+                   help="instead: the sensor-noise study (noise sigma x mode x response x seed, and remedies) on Dask")
+    p.add_argument("--noise-sigmas", default=None, metavar="S1,S2,...",
+                   help="sigma values of the robustness study in rad/s2 (default: 1e-3 .. 10, two per decade)")
+    p.add_argument("--noise-seeds", type=integer_option("--noise-seeds"), default=None,
+                   help="sensor seeds per point of the robustness study (default: 3)")
     p.add_argument("--workers", type=integer_option("--workers"), default=None,
-                   help="Dask workers of the map (default: one per core)")
+                   help="Dask workers of the map or the robustness study (default: one per core)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     p.set_defaults(handler=_reproduce)
 
 
 def _reproduce(args) -> int:
+    if args.robustness:
+        from .noise_study import DEFAULT_SEEDS, DEFAULT_SIGMAS, STUDY_SCENARIO, robustness_study_and_report, sigma_list
+
+        print(robustness_study_and_report(
+            args.out, system=args.system, stop_time=args.stop_time, workers=args.workers,
+            scenario=args.scenario or STUDY_SCENARIO, parameters=_assignments(args),
+            sigmas=DEFAULT_SIGMAS if args.noise_sigmas is None else sigma_list(args.noise_sigmas),
+            seeds=DEFAULT_SEEDS if args.noise_seeds is None else args.noise_seeds,
+        ))
+        return 0
     if args.stability_map:
         from .stability import stability_map_and_report
 
