@@ -19,6 +19,7 @@ from orchestrator.tora.sensed import (
     SENSED_SYSTEM_FILE,
     delay_set_name,
 )
+from orchestrator.tora.system import default_system
 
 STOP = 1.5
 NOISE = {f"sensor.sigma_{name}": sigma for name, sigma in
@@ -99,3 +100,8 @@ def test_the_jacobi_delay_set_delays_what_the_controller_reads_by_whole_steps(bu
         for name in CHANNELS:
             measured, true = frame[f"sensor.{name}_measured"].to_numpy(), frame[f"plant.{name}"].to_numpy()
             assert same_bits(measured[delay:], true[:-delay]), (delay, name)
+
+
+def test_the_sensed_systems_are_found_by_name_in_a_build(built):
+    assert default_system(built, sensed=True) == built / SENSED_SYSTEM_FILE
+    assert default_system(built, native=True, sensed=True) == built / NATIVE_SENSED_SYSTEM_FILE

@@ -75,7 +75,7 @@ def _add_run(sub) -> None:
     p = sub.add_parser("run", help="co-simulate a system (default: the built ToraClosedLoop)",
                        description="Co-simulate an SSP system and stream the results to a CSV file.",
                        epilog=RUN_EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--system", type=Path, help="SSP file, or 'native' for the all-native ToraClosedLoopNative.ssp (default: ToraClosedLoop.ssp; both built on first use in the user cache)")
+    p.add_argument("--system", type=Path, help="SSP file, or 'native' for the all-native ToraClosedLoopNative.ssp, 'sensed' / 'sensed-native' for the sensed loops (default: ToraClosedLoop.ssp; the robustness study: sensed-native; all built on first use in the user cache)")
     p.add_argument("--stop-time", type=real_option("--stop-time"), default=None,
                    help="stop time in s (default: the SSP's, else 30)")
     p.add_argument("--step-size", type=real_option("--step-size"), default=None,
@@ -136,7 +136,7 @@ def _add_reproduce(sub) -> None:
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results/)")
     p.add_argument("--stop-time", type=real_option("--stop-time"), default=None,
                    help=f"stop time in s (default: {DEFAULT_STOP_TIME:g}; for the stability map: its own, shorter)")
-    p.add_argument("--system", type=Path, help="SSP file, or 'native' for the all-native ToraClosedLoopNative.ssp (default: ToraClosedLoop.ssp; both built on first use in the user cache)")
+    p.add_argument("--system", type=Path, help="SSP file, or 'native' for the all-native ToraClosedLoopNative.ssp, 'sensed' / 'sensed-native' for the sensed loops (default: ToraClosedLoop.ssp; the robustness study: sensed-native; all built on first use in the user cache)")
     p.add_argument("--set", dest="assignments", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
                    help="change every run, on top of the scenario's nominal motions (repeatable)")
     p.add_argument("--scenario", help="run only this scenario (default: all; see docs/design.md section 5)")
