@@ -105,3 +105,17 @@ def test_the_jacobi_delay_set_delays_what_the_controller_reads_by_whole_steps(bu
 def test_the_sensed_systems_are_found_by_name_in_a_build(built):
     assert default_system(built, sensed=True) == built / SENSED_SYSTEM_FILE
     assert default_system(built, native=True, sensed=True) == built / NATIVE_SENSED_SYSTEM_FILE
+
+
+def test_the_c_kernel_and_the_python_loop_give_the_same_noisy_sensed_run(built, monkeypatch):
+    from tests.helpers import require_c_kernel, spy_on_loops
+
+    require_c_kernel()
+    used = spy_on_loops(monkeypatch)
+    runs = []
+    for flag in ("1", "0"):
+        monkeypatch.setenv("TORA_COSIM_PURE_PYTHON", flag)
+        runs.append(api.simulate(built / NATIVE_SENSED_SYSTEM_FILE, stop_time=STOP, algorithm="jacobi",
+                                 parameter_set="jacobi", parameters={**NOISE, "sensor.seed": 11}))
+    assert used == ["python", "kernel"]
+    assert same_bits(runs[0].to_numpy(), runs[1].to_numpy())
