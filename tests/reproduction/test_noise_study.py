@@ -1,0 +1,69 @@
+"""The robustness study of ``tora-cosim reproduce --robustness``
+(orchestrator/tora/noise_study.py): a bad sigma refused in one line, and a short study
+on a Dask scheduler started here on loopback, with the all-native sensed loop; the full
+grid (30 s, nine sigmas, three seeds) runs only in the command (the claim's arithmetic:
+tests/unit/test_noise_claim.py)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from orchestrator.tora.noise_study import REMEDIES, robustness_study
+from orchestrator.tora.sensed import NATIVE_SENSED_SYSTEM_FILE
+
+
+def test_bad_sigmas_are_refused_in_one_line():
+    completed = subprocess.run([sys.executable, "-m", "orchestrator.tora.cli", "reproduce", "--robustness",
+                                "--noise-sigmas", "0.1,-1"], capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 2
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--noise-sigmas 0.1,-1" in lines[0] and "-1" in lines[0], completed.stderr
+
+
+@pytest.fixture(scope="module")
+def client():
+    """A Dask scheduler and two worker processes on loopback, stopped after the module."""
+    from dask.distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address="127.0.0.1:0")
+    dask_client = Client(cluster, timeout="30s")
+    try:
+        yield dask_client
+    finally:
+        dask_client.close(timeout=30)
+        cluster.close(timeout=30)
+
+
+def test_a_short_study_on_dask_writes_the_claim_the_figures_and_the_rows(built, client, tmp_path):
+    result = robustness_study(tmp_path, system=built / NATIVE_SENSED_SYSTEM_FILE, sigmas=[0.01, 1.0], seeds=2,
+                              stop_time=6.0, remedies=["smaller_Ac"], client=client)
+    folder = tmp_path / "robustness"
+    rows = pd.read_csv(folder / "noise_study.csv")
+    assert len(rows) == 2 * 2 * 2 * 2 + 2 * 2 and set(rows["status"]) == {"ok"}
+    assert set(rows["remedy"]) == {"none", "smaller_Ac"} and set(rows["seed"]) == {0, 1}
+    # the seeds differ (noise), non-adaptive runs of the measured response do not (no acceleration read)
+    noisy = rows[(rows["mode"] == "adaptive") & (rows["remedy"] == "none") & (rows["sigma"] == 1.0)]
+    assert noisy.groupby("response")["rms_q1"].nunique().min() == 2
+    plain = rows[(rows["mode"] == "non_adaptive") & (rows["response"] == "measured")]
+    assert plain["rms_q1"].nunique() == 1
+    metrics = json.loads((folder / "metrics.json").read_text())
+    claim = metrics["claims"][0]
+    assert claim["id"] == "noise_tolerance" and claim == json.loads(json.dumps(result["claim"]))
+    # the issue's two expectations already hold over 6 s
+    assert claim["holds"], claim["measured"]["expectations"]
+    assert claim["measured"]["responses"]["measured"]["tolerance_sigma"] == 0.01
+    provenance = metrics["provenance"]
+    assert provenance["scenario"] == "near-consistent" and provenance["stop_time"] == 6.0
+    assert [fmu["model"] for fmu in provenance["fmus"]] == ["SsgfptControllerNative", "ToraPlantNative",
+                                                            "ToraSensorNative"]
+    for name in ("noise_tracking.png", "noise_tracking.pdf", "noise_remedies.png", "summary.md"):
+        assert (folder / name).stat().st_size > 1000, name
+    summary = (folder / "summary.md").read_text()
+    assert "smaller_Ac" in summary and REMEDIES["smaller_Ac"][0] in summary
+    assert not (folder / "INCOMPLETE").exists()

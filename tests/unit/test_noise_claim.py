@@ -1,0 +1,74 @@
+"""The claim of ``tora-cosim reproduce --robustness`` (orchestrator/tora/noise_study.py)
+on made-up rows, and the noise each response gets (the study itself:
+tests/reproduction/test_noise_study.py)."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+from orchestrator.tora.noise_study import noise_claim, noise_parameters, sigma_list
+
+SIGMAS = [0.001, 0.01, 0.1, 1.0]
+
+
+def made_up_rows(adaptive_end, adaptive_rms, remedy="none", response="measured", seeds=2):
+    """Rows of the study: non-adaptive slot-end 0.1 and RMS 0.1 on every axis; the adaptive
+    values per sigma as given (seed s multiplies them by 1 + s/10)."""
+    rows = []
+    for mode in ("non_adaptive", "adaptive"):
+        if remedy != "none" and mode == "non_adaptive":
+            continue
+        for sigma, end, rms in zip(SIGMAS, adaptive_end, adaptive_rms):
+            for seed in range(seeds):
+                scale = 1.0 + seed / 10 if mode == "adaptive" else 1.0
+                row = {"remedy": remedy, "response": response, "mode": mode, "sigma": sigma, "seed": seed,
+                       "status": "ok"}
+                for axis in (1, 2, 3):
+                    row[f"end_q{axis}"] = (end if mode == "adaptive" else 0.1) * scale
+                    row[f"rms_q{axis}"] = (rms if mode == "adaptive" else 0.1) * scale
+                rows.append(row)
+    return rows
+
+
+def test_the_claim_finds_the_tolerance_and_where_adaptive_becomes_worse():
+    rows = []
+    for response in ("measured", "velocity"):
+        # ratio 0.1 / (0.005 * 1.1) = 18 at 1e-3 and 1e-2, 0.1 / (0.0095 * 1.1) = 9.6 (< 10 for seed 1) at 0.1
+        rows += made_up_rows([0.005, 0.005, 0.0095, 0.2], [0.01, 0.02, 0.099, 0.3], response=response)
+    rows += made_up_rows([0.001, 0.001, 0.001, 0.001], [0.01, 0.01, 0.01, 0.01], remedy="smaller_Ac")
+    claim = noise_claim(pd.DataFrame(rows), SIGMAS)
+    measured = claim["measured"]["responses"]["measured"]
+    assert measured["tolerance_sigma"] == 0.01 and measured["advantage_lost_sigma"] == 0.1
+    # 18.2x at 0.01, 9.57x at 0.1: the crossing of 10x is just below 0.1
+    assert 0.08 < measured["tolerance_sigma_interpolated"] < 0.1
+    # the median of 0.099 and 0.1089 exceeds 0.1 at sigma 0.1: worse from there
+    assert measured["worse_sigma"] == 0.1 and measured["worse_sigma_per_axis"]["q2"] == 0.1
+    remedy = claim["measured"]["remedies"]["smaller_Ac"]
+    assert remedy["tolerance_sigma"] == remedy["tolerance_sigma_interpolated"] == 1.0 and remedy["worse_sigma"] is None
+    assert claim["measured"]["best_remedy"] == "smaller_Ac"
+    assert claim["holds"]  # 18x at 0.01; 0.3 > 0.1 at 1
+    assert claim["id"] == "noise_tolerance" and "criterion" in claim and "0.01 rad/s²" in claim["summary"]
+
+
+def test_an_advantage_lost_at_the_smallest_sigma_and_a_failed_expectation_are_said():
+    rows = []
+    for response in ("measured", "velocity"):
+        rows += made_up_rows([0.05, 0.05, 0.05, 0.05], [0.01, 0.01, 0.01, 0.01], response=response)
+    claim = noise_claim(pd.DataFrame(rows), SIGMAS)
+    measured = claim["measured"]["responses"]["measured"]
+    assert measured["tolerance_sigma"] is None and measured["advantage_lost_sigma"] == 0.001
+    assert measured["worse_sigma"] is None
+    assert not claim["holds"] and [e["holds"] for e in claim["measured"]["expectations"]] == [False, False]
+    assert "below 0.001" in claim["summary"] and "no sigma up to 1" in claim["summary"]
+
+
+def test_the_velocity_response_gets_the_same_acceleration_equivalent_sigma():
+    velocity = noise_parameters("velocity", 1.0, 0.001)
+    assert velocity["controller.acc_from_velocity"] is True
+    assert velocity["sensor.sigma_dq2"] == pytest.approx(0.001 / math.sqrt(2))  # (dq_k - dq_k-1)/h: sigma 1
+    assert noise_parameters("measured", 0.5) == {"sensor.sigma_ddq1": 0.5, "sensor.sigma_ddq2": 0.5,
+                                                 "sensor.sigma_ddq3": 0.5}
+    assert sigma_list("0.001, 1") == [0.001, 1.0]
