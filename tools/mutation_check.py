@@ -108,15 +108,28 @@ MUTANTS = (
            "                        if write is not None:\n"
            "                            write()\n"
            "                    for _, _, _, do_step, _ in plan:\n"
-           "                        do_step(t, h)\n",
+           "                        try:\n"
+           "                            do_step(t, h)\n"
+           "                        except SimulationTerminated as request:\n"
+           "                            ending = ending or request\n"
+           "                    for _, _, _, _, read in plan:\n"
+           "                        read()\n",
            "                    for gather, inputs, write, do_step, read in plan:\n"
            "                        if gather is not None:\n"
            "                            take(gather, out=inputs)\n"
            "                        if write is not None:\n"
            "                            write()\n"
-           "                        do_step(t, h)\n"
+           "                        try:\n"
+           "                            do_step(t, h)\n"
+           "                        except SimulationTerminated as request:\n"
+           "                            ending = ending or request\n"
            "                        read()\n",
            "Jacobi's values move right after each slave's step (the plant sees cycle k's torque)"),
+    Mutant("feedthrough-pass-dropped", "orchestrator/master.py",
+           "for gather, inputs, write, _, read in feedthrough:",
+           "for gather, inputs, write, _, read in feedthrough[:0]:",
+           "the Python loop's Jacobi step without the feedthrough pass (a sensor adds a step of delay)",
+           leading("tests/integration/test_feedthrough.py")),
     Mutant("c-kernel-order", "orchestrator/_stepper.c",
            "        for (int s = 0; s < n; s++)\n            if (!set_inputs(sys, s, failure) || !do_step",
            "        for (int s = n - 1; s >= 0; s--)\n            if (!set_inputs(sys, s, failure) || !do_step",
