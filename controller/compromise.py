@@ -197,11 +197,11 @@ class CompromiseLaw:
             )
             for i in (1, 2, 3)
         )
-        self.retune()
+        self.apply_parameters()
         self._inputs_history: deque[float] = deque(maxlen=params.response_delay + 1)
         self.saturation_count = 0
 
-    def retune(self) -> None:
+    def apply_parameters(self) -> None:
         """Take over the tunable parameters (weights, gains, approximate model, Q1_max)."""
         p = self.params
         self.model = ApproximateModel(p.M_a, p.L_a, p.m_a, p.Theta_a, p.g_a)

@@ -89,7 +89,7 @@ class ControlLaw:
             )
             for i in (1, 2, 3)
         )
-        self.retune()
+        self.apply_parameters()
         # r_{k-3p} .. r_{k-1}, p = d + 1: eq. (2) uses r_{k-p}, the contraction all three.
         self._stride = params.response_delay + 1
         self._inputs_history: deque[float] = deque(maxlen=3 * self._stride)
@@ -99,7 +99,7 @@ class ControlLaw:
         self._previous_dq = (0.0, 0.0, 0.0)
         self.saturation_count = 0
 
-    def retune(self) -> None:
+    def apply_parameters(self) -> None:
         """Take over the tunable parameters (gains, approximate model, Q1_max)."""
         p = self.params
         self.model = ApproximateModel(p.M_a, p.L_a, p.m_a, p.Theta_a, p.g_a)

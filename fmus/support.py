@@ -235,7 +235,7 @@ class ControllerCycles:
     """Mixin: the life cycle both controller slaves share, around a control law.
 
     A slave class sets ``PARAMETERS`` (its parameter dataclass), ``x_star_of`` (Kc, Dc,
-    Jc -> x*) and implements ``make_law(params)`` and ``publish(result)``; it registers
+    Jc -> x*) and implements ``make_law(params)`` and ``write_outputs(result)``; it registers
     its variables itself (the model description is read from its own script).  Here:
     initialization refuses bad parameters and starts the law, tunable parameters are
     checked and taken over during the run, every step is one control cycle at the
@@ -247,7 +247,7 @@ class ControllerCycles:
     def make_law(self, params):  # pragma: no cover - each controller has its own
         raise NotImplementedError
 
-    def publish(self, result) -> None:  # pragma: no cover - each controller has its own
+    def write_outputs(self, result) -> None:  # pragma: no cover - each controller has its own
         raise NotImplementedError
 
     def x_star_of(self, params) -> float:  # pragma: no cover - each controller has its own
@@ -268,7 +268,7 @@ class ControllerCycles:
             refuse(self, "; ".join(problems))
         self._law = self.make_law(params)
         self.x_star = self._law.x_star
-        self.publish(self._law.initial_outputs(self._start_time))
+        self.write_outputs(self._law.initial_outputs(self._start_time))
 
     def get_real(self, vrs):
         if self._law is None:  # initialization mode: x_star follows Kc, Dc, Jc
@@ -277,7 +277,7 @@ class ControllerCycles:
                 self.x_star = self.x_star_of(params)
         return super().get_real(vrs)
 
-    def _retune(self, name, value):
+    def _parameter_changed(self, name, value):
         law = self._law
         if law is None:
             return
@@ -287,7 +287,7 @@ class ControllerCycles:
             setattr(self, name, getattr(law.params, name))
             refuse(self, "; ".join(problems))
         law.params = params
-        law.retune()
+        law.apply_parameters()
 
     def running(self):
         return self._law is not None
@@ -314,7 +314,7 @@ class ControllerCycles:
                 " (further saturations are counted, not logged)",
                 Fmi2Status.warning,
             )
-        self.publish(result)
+        self.write_outputs(result)
         return True
 
     # -- FMU state (canGetAndSetFMUstate, canSerializeFMUstate) ------------------------

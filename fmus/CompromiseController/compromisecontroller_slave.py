@@ -58,7 +58,7 @@ class CompromiseController(ControllerCycles, FastRealAccess, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        register_parameters(self, CompromiseParameters, setter_hook=self._retune)
+        register_parameters(self, CompromiseParameters, setter_hook=self._parameter_changed)
         self.x_star = Ssgfpt(self.Kc, self.Dc, self.Jc).x_star
         self.register_variable(
             Real(
@@ -85,7 +85,7 @@ class CompromiseController(ControllerCycles, FastRealAccess, Fmi2Slave):
     def x_star_of(self, params):
         return Ssgfpt(params.Kc, params.Dc, params.Jc).x_star
 
-    def publish(self, result):
+    def write_outputs(self, result):
         self.Q1 = result.Q1
         self.active_axis = result.active_axis
         self.adaptivity_on = result.adaptivity_on

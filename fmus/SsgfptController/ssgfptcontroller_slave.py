@@ -39,7 +39,7 @@ class SsgfptController(ControllerCycles, FastRealAccess, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        register_parameters(self, ControllerParameters, setter_hook=self._retune)
+        register_parameters(self, ControllerParameters, setter_hook=self._parameter_changed)
         self.x_star = Ssgfpt(self.Kc, self.Dc, self.Jc).x_star
         self.register_variable(
             _TYPES[_X_STAR_TYPE](
@@ -66,7 +66,7 @@ class SsgfptController(ControllerCycles, FastRealAccess, Fmi2Slave):
     def x_star_of(self, params):
         return Ssgfpt(params.Kc, params.Dc, params.Jc).x_star
 
-    def publish(self, result):
+    def write_outputs(self, result):
         self.Q1 = result.Q1
         self.active_axis = result.active_axis
         self.adaptivity_on = result.adaptivity_on

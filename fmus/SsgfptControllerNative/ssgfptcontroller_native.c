@@ -297,7 +297,7 @@ typedef struct {
     int32_t previous_axis;   /* the axis of the last cycle, 0 before the first */
     int32_t running;           /* the law exists (initialization has ended) */
     int32_t has_previous_time; /* acc_from_velocity: a previous cycle exists */
-    int32_t x_star_previewed;
+    int32_t x_star_before_run;
     double previous_time, previous_dq[3];
     int64_t saturation_count;
 } Law;
@@ -360,7 +360,7 @@ static double history_back(const Law *law, int32_t n) {
     return law->history[(law->history_oldest + law->history_length - n) % law->history_capacity];
 }
 
-static void publish(double *values, double Q1, int axis, int adaptivity_on, const double qN[3], double ddq_des,
+static void write_outputs(double *values, double Q1, int axis, int adaptivity_on, const double qN[3], double ddq_des,
                     double ddq_deformed, double contraction) {
     values[VR_Q1] = Q1;
     values[VR_active_axis] = (double)axis;
@@ -376,9 +376,9 @@ static void publish(double *values, double Q1, int axis, int adaptivity_on, cons
 /* ---------------------------------------------------------------------------------
  * The hooks of the shared FMI layer.
  * ------------------------------------------------------------------------------ */
-/* In initialization mode x_star follows Kc, Dc, Jc (the slave's _preview); until a
+/* In initialization mode x_star follows Kc, Dc, Jc (the slave's _outputs_before_run); until a
  * valid set is seen it is that of the defaults, as the slave starts with. */
-static Status controller_preview(Instance *inst) {
+static Status controller_outputs_before_run(Instance *inst) {
     char problems[MESSAGE_CAPACITY];
     double *values = fmu_values(inst);
     Law *law = (Law *)fmu_data(inst);
@@ -386,12 +386,12 @@ static Status controller_preview(Instance *inst) {
     const char *error = NULL;
     Map m;
     if (parameter_problems(values, problems, sizeof problems, 1)) {
-        if (law->x_star_previewed) return STATUS_OK;
+        if (law->x_star_before_run) return STATUS_OK;
         source = START_VALUES;
     }
     map_init(&m, source[VR_Kc], source[VR_Dc], source[VR_Jc]);
     values[VR_x_star] = fixed_point(&m, &error);
-    law->x_star_previewed = 1;
+    law->x_star_before_run = 1;
     return STATUS_OK;
 }
 
@@ -421,15 +421,15 @@ static Status controller_exit_initialization(Instance *inst) {
         return fmu_fail(inst, text);
     }
     law->running = 1;
-    law->x_star_previewed = 1;
+    law->x_star_before_run = 1;
     values[VR_x_star] = law->x_star;
-    publish(values, 0.0, axis, 0, qN, 0.0, 0.0, 0.0);
+    write_outputs(values, 0.0, axis, 0, qN, 0.0, 0.0, 0.0);
     return STATUS_OK;
 }
 
-/* A tunable parameter set after initialization (the slave's _retune): the law reads
+/* A tunable parameter set after initialization (the slave's _parameter_changed): the law reads
  * gains, model and limits from the values, so only a refusal has work to do. */
-static Status controller_retune(Instance *inst, uint32_t vr, double old_value) {
+static Status controller_parameter_changed(Instance *inst, uint32_t vr, double old_value) {
     char problems[MESSAGE_CAPACITY];
     double *values = fmu_values(inst);
     if (parameter_problems(values, problems, sizeof problems, 0)) {
@@ -535,7 +535,7 @@ static Status controller_do_step(Instance *inst, double raw_time, double t, doub
         law->saturation_count += 1;
     }
     if (error) return fmu_fail(inst, error);
-    publish(values, Q1, axis, adaptivity_on, qN, ddq_des, r, contraction);
+    write_outputs(values, Q1, axis, adaptivity_on, qN, ddq_des, r, contraction);
     if (saturated && law->saturation_count == 1) {
         snprintf(text, sizeof text,
                  "|Q1| saturated at Q1_max = %s at t = %s (further saturations are counted, not logged)",
@@ -568,9 +568,9 @@ const Model MODEL = {
     0x53534746u, /* "SSGF" */
     2u,          /* layout of the state block (2: the contraction estimate's memory) */
     {'S', 'S', 'G', 'F', 'N', 'A', 'T', '\0'},
-    controller_preview,
+    controller_outputs_before_run,
     controller_exit_initialization,
-    controller_retune,
+    controller_parameter_changed,
     controller_do_step,
     controller_valid_data,
     0, /* no continuous states: co-simulation only */

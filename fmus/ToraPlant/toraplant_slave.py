@@ -43,7 +43,7 @@ class ToraPlant(FastRealAccess, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        register_parameters(self, PlantParameters, setter_hook=self._retune)
+        register_parameters(self, PlantParameters, setter_hook=self._parameter_changed)
         register_signals(self, Fmi2Causality.input, INPUTS)
         register_signals(self, Fmi2Causality.output, OUTPUTS)
         self.prepare_real_access()
@@ -67,21 +67,21 @@ class ToraPlant(FastRealAccess, Fmi2Slave):
         self._dynamics = ToraDynamics.from_parameters(params)
         self._integrator = DormandPrince45(self._dynamics, params.rtol, params.atol)
         self._state = params.initial_state
-        self._publish()
+        self._write_outputs()
 
     def get_real(self, vrs):
         if self._dynamics is None:  # initialization mode: outputs follow parameters and inputs
-            self._preview()
+            self._outputs_before_run()
         return super().get_real(vrs)
 
-    def _preview(self):
+    def _outputs_before_run(self):
         params = current_parameters(self, PlantParameters)
         if params.problems():
             return
         self._state = params.initial_state
-        self._publish(ToraDynamics.from_parameters(params))
+        self._write_outputs(ToraDynamics.from_parameters(params))
 
-    def _retune(self, name, value):
+    def _parameter_changed(self, name, value):
         """rtol or atol set during the run: validate, then hand it to the integrator."""
         if self._integrator is None:
             return
@@ -104,7 +104,7 @@ class ToraPlant(FastRealAccess, Fmi2Slave):
         time, step = self._grid.snap(current_time, step_size)
         try:
             self._state = self._integrator.advance_by(self._state, step, inputs, time)
-            self._publish()
+            self._write_outputs()
         except IntegrationError as error:
             report(self, str(error), Fmi2Status.error)
             return False
@@ -113,7 +113,7 @@ class ToraPlant(FastRealAccess, Fmi2Slave):
             return False
         return True
 
-    def _publish(self, dynamics=None):
+    def _write_outputs(self, dynamics=None):
         """Outputs from the state, with accelerations for the current inputs."""
         y = self._state
         self.q1, self.q2, self.q3, self.dq1, self.dq2, self.dq3 = y

@@ -215,8 +215,8 @@ typedef struct {
 } PlantData;
 
 /* Outputs from the state y, with the accelerations for the current inputs
- * (the Python slave's _publish).  NULL, or the text of Python's exception. */
-static const char *publish(double *values, const Dynamics *d, const double y[N_STATES]) {
+ * (the Python slave's _write_outputs).  NULL, or the text of Python's exception. */
+static const char *write_outputs(double *values, const Dynamics *d, const double y[N_STATES]) {
     double a[3];
     const char *why;
     int i;
@@ -241,8 +241,8 @@ static Status undefined_at_start(Instance *inst, const char *why) {
 }
 
 /* Before initialization ends, outputs follow the parameters and inputs (the Python
- * slave's _preview): nothing changes while a parameter is out of range. */
-static Status plant_preview(Instance *inst) {
+ * slave's _outputs_before_run): nothing changes while a parameter is out of range. */
+static Status plant_outputs_before_run(Instance *inst) {
     char problems[MESSAGE_CAPACITY];
     double *values = fmu_values(inst);
     PlantData *data = (PlantData *)fmu_data(inst);
@@ -250,7 +250,7 @@ static Status plant_preview(Instance *inst) {
     if (parameter_problems(values, problems, sizeof problems)) return STATUS_OK;
     dynamics_init(&data->dynamics, values); /* (Model Exchange: derivatives at the start) */
     initial_state(values, data->y);
-    why = publish(values, &data->dynamics, data->y);
+    why = write_outputs(values, &data->dynamics, data->y);
     return why ? undefined_at_start(inst, why) : STATUS_OK;
 }
 
@@ -265,13 +265,13 @@ static Status plant_exit_initialization(Instance *inst) {
     data->integrator.rtol = values[VR_rtol];
     data->integrator.atol = values[VR_atol];
     initial_state(values, data->y);
-    why = publish(values, &data->dynamics, data->y);
+    why = write_outputs(values, &data->dynamics, data->y);
     return why ? undefined_at_start(inst, why) : STATUS_OK;
 }
 
 /* rtol or atol set after initialization: validate, then hand it to the integrator
- * (the Python slave's _retune); a refused value is taken back. */
-static Status plant_retune(Instance *inst, uint32_t vr, double old_value) {
+ * (the Python slave's _parameter_changed); a refused value is taken back. */
+static Status plant_parameter_changed(Instance *inst, uint32_t vr, double old_value) {
     char problems[MESSAGE_CAPACITY];
     double *values = fmu_values(inst);
     PlantData *data = (PlantData *)fmu_data(inst);
@@ -313,7 +313,7 @@ static Status plant_do_step(Instance *inst, double raw_time, double time, double
     if (dp45_advance(&data->integrator, &system, data->y, step, time, y_new, message, sizeof message))
         return fmu_fail(inst, message);
     memcpy(data->y, y_new, sizeof data->y);
-    why = publish(values, &data->dynamics, data->y);
+    why = write_outputs(values, &data->dynamics, data->y);
     if (why) {
         snprintf(text, sizeof text, "accelerations undefined at t = %s (%s)", py_repr(time + step).text, why);
         return fmu_fail(inst, text);
@@ -333,7 +333,7 @@ static const double NOMINALS[N_STATES] = {1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
 static const char *plant_set_states(Instance *inst, const double *x) {
     PlantData *data = (PlantData *)fmu_data(inst);
     memcpy(data->y, x, sizeof data->y);
-    return publish(fmu_values(inst), &data->dynamics, data->y);
+    return write_outputs(fmu_values(inst), &data->dynamics, data->y);
 }
 
 static const char *plant_get_derivatives(Instance *inst, double *dx) {
@@ -357,9 +357,9 @@ const Model MODEL = {
     0x544f5241u, /* "TORA" */
     2u,          /* layout of the state block */
     {'T', 'O', 'R', 'A', 'N', 'A', 'T', '\0'},
-    plant_preview,
+    plant_outputs_before_run,
     plant_exit_initialization,
-    plant_retune,
+    plant_parameter_changed,
     plant_do_step,
     plant_valid_data,
     N_STATES,

@@ -222,7 +222,7 @@ static void sensor_commit(const double *values, Sensor *s, const double *x, cons
  * ------------------------------------------------------------------------------ */
 /* Before initialization ends the outputs are those of a fresh sensor of the current
  * parameters at point 0, if they are valid (the slave's _evaluate). */
-static Status sensor_preview(Instance *inst) {
+static Status sensor_outputs_before_run(Instance *inst) {
     char problems[MESSAGE_CAPACITY];
     double *values = fmu_values(inst);
     Sensor *s = (Sensor *)fmu_data(inst);
@@ -284,7 +284,7 @@ const Model MODEL = {
     0x53454e53u, /* "SENS" */
     1u,          /* layout of the state block */
     {'S', 'E', 'N', 'S', 'N', 'A', 'T', '\0'},
-    sensor_preview,
+    sensor_outputs_before_run,
     sensor_exit_initialization,
     NULL, /* no tunable parameters */
     sensor_do_step,

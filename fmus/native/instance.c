@@ -156,8 +156,8 @@ Status check_references(Instance *inst, const uint32_t vr[], size_t nvr, const v
 
 Status before_get(Instance *inst) {
     unsigned mode = inst->state->mode;
-    if ((mode == MODE_INSTANTIATED || mode == MODE_INITIALIZATION) && MODEL.preview != NULL)
-        return MODEL.preview(inst);
+    if ((mode == MODE_INSTANTIATED || mode == MODE_INITIALIZATION) && MODEL.outputs_before_run != NULL)
+        return MODEL.outputs_before_run(inst);
     if ((mode == MODE_STEP || mode == MODE_TERMINATED) && MODEL.evaluate != NULL) return MODEL.evaluate(inst);
     if ((mode == MODE_EVENT || mode == MODE_CONTINUOUS) && MODEL.n_states > 0) {
         /* Model Exchange: the outputs follow the inputs set since the states were. */
@@ -186,7 +186,7 @@ Status set_value(Instance *inst, uint32_t vr, double value) {
         return fmu_fail(inst, text);
     }
     values[vr] = value;
-    if (kind == KIND_TUNABLE && running && MODEL.retune != NULL) return MODEL.retune(inst, vr, old);
+    if (kind == KIND_TUNABLE && running && MODEL.parameter_changed != NULL) return MODEL.parameter_changed(inst, vr, old);
     return STATUS_OK;
 }
 

@@ -127,12 +127,12 @@ typedef struct {
     char serial_magic[8];
     /* In instantiated and initialization mode, before values are read: let outputs
      * and calculated parameters follow the parameters.  May be NULL. */
-    Status (*preview)(Instance *inst);
+    Status (*outputs_before_run)(Instance *inst);
     /* The end of initialization: validate, set up the model data, publish. */
     Status (*exit_initialization)(Instance *inst);
     /* A tunable parameter set in step mode (its old value given): take it over,
      * or restore it and refuse.  May be NULL (nothing to do). */
-    Status (*retune)(Instance *inst, uint32_t vr, double old_value);
+    Status (*parameter_changed)(Instance *inst, uint32_t vr, double old_value);
     /* One communication step, with time and step snapped to the grid (raw_time as
      * the master gave it, for messages).  An error puts the instance in error mode. */
     Status (*do_step)(Instance *inst, double raw_time, double time, double step);
@@ -200,7 +200,7 @@ Status instance_set_categories(Instance *inst, int logging_on, size_t n, const c
 Status check_references(Instance *inst, const uint32_t vr[], size_t nvr, const void *value, VariableType type,
                         const char *type_name, const char *function);
 Status unknown_reference(Instance *inst, uint32_t vr, const char *type_name);
-/* Before values are read: the model's preview (instantiated, initialization mode). */
+/* Before values are read: the model's outputs_before_run (instantiated, initialization mode). */
 Status before_get(Instance *inst);
 /* Store one checked value after the checks of causality and variability. */
 Status set_value(Instance *inst, uint32_t vr, double value);

@@ -70,7 +70,7 @@ def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True,
         stage = make_temp_folder(STAGE_PREFIX, dir=out_dir)
         try:
             _build_into(stage, native, platforms)
-            _publish(stage, out_dir, native)
+            _move_into_place(stage, out_dir, native)
         finally:
             with signals_deferred():
                 remove_tree(stage)
@@ -123,7 +123,7 @@ def _build_into(stage: Path, native: bool, platforms) -> None:
     write_sensed_systems(stage, fmus)  # plant -> sensor -> controller, where the sensor FMUs were built
 
 
-def _publish(stage: Path, out_dir: Path, native: bool) -> None:
+def _move_into_place(stage: Path, out_dir: Path, native: bool) -> None:
     """Rename every product of the stage into out_dir (a stop signal waits for the
     last rename; a folder such as fmi3/ replaces the earlier one whole); native
     products not built this time are removed, since they would name FMUs of an

@@ -31,14 +31,14 @@ class CartBeamDial(Fmi2Slave):
     def exit_initialization_mode(self):
         self.dynamics = ToraDynamics(self.mass_cart, self.beam_length, self.mass_dial, self.inertia_dial, self.gravity)
         self.integrator = DormandPrince45(self.dynamics, 1e-10, 1e-12)
-        self.publish()
+        self.write_outputs()
 
     def do_step(self, current_time, step_size):
         self.state = self.integrator.advance(self.state, current_time, current_time + step_size, (self.torque_beam, 0.0, 0.0))
-        self.publish()
+        self.write_outputs()
         return True
 
-    def publish(self):
+    def write_outputs(self):
         for name, value in zip(NAMES, self.state):
             setattr(self, name, value)
         if WITH_ACCELERATIONS:

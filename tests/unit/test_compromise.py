@@ -132,7 +132,7 @@ def test_tuned_weights_move_the_target():
     out = CompromiseResult()
     before = law.cycle(1.0, q, dq, ddq, out).q1_target
     law.params.w1 = 100.0
-    law.retune()
+    law.apply_parameters()
     after = law.cycle(1.0, q, dq, ddq, out).q1_target
     nominal_q1 = out.qN[0]
     assert abs(after - nominal_q1) < 0.05 * abs(before - nominal_q1)
