@@ -361,7 +361,7 @@ class Fmu3Slave(FmuSlave):
                              " early return")
         raise SimulationTerminated(self.name, time + step_size)
 
-    def stepping_calls(self, lean: bool = False):
+    def stepping_calls(self, connected_only: bool = False):
         """As FmuSlave.stepping_calls, with FMI 3.0's calls: ``(component, fmi3DoStep,
         sets, gets, "fmi3")``; types are the FMI 3.0 ones (Float64, Int32, Boolean)."""
         if self._component is None or self._fatal or self._freed:
@@ -374,7 +374,7 @@ class Fmu3Slave(FmuSlave):
             return port.function.__name__, port.declared, port.function, port.vrs, port.positions.tolist()
 
         sets = [entry(port) for port in (self._real_in, *self._other_in) if port is not None]
-        if not lean:
+        if not connected_only:
             gets = [entry(port) for port in (self._real_out, *self._other_out) if port is not None]
         else:
             call, others = self._connected

@@ -310,9 +310,9 @@ class FmuSlave:
         others = [p for p in self._other_out if any(i in p.positions for i in needed)]
         return call, others
 
-    def stepping_calls(self, lean: bool = False):
+    def stepping_calls(self, connected_only: bool = False):
         """The FMI calls of a step for the C kernel (orchestrator.stepper), in the order
-        write_inputs, do_step and read_outputs (read_connected if ``lean``) make them:
+        write_inputs, do_step and read_outputs (read_connected if ``connected_only``) make them:
         ``(component, fmi2DoStep, sets, gets)``, each set or get ``(name, type,
         function, vrs, positions)`` with positions in ``input_names`` (sets) or
         ``output_names`` (gets); the name is the one a failure reports.
@@ -330,7 +330,7 @@ class FmuSlave:
             return name, port.kind, port.function, port.vrs, port.positions.tolist()
 
         sets = [entry(port, "fmi2SetReal") for port in (self._real_in, *self._other_in) if port is not None]
-        if not lean:
+        if not connected_only:
             gets = [entry(port, "fmi2GetReal") for port in (self._real_out, *self._other_out) if port is not None]
         else:
             call, others = self._connected
@@ -343,7 +343,7 @@ class FmuSlave:
         return self._component, self._do_step, sets, gets
 
     def read_connected(self) -> None:
-        """Only the outputs that feed a connection (the master's lean loop)."""
+        """Only the outputs that feed a connection (the master's connected-only loop)."""
         if self._fatal or self._freed:
             self._require_usable("fmi2GetReal")
         call, others = self._connected

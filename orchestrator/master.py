@@ -85,7 +85,7 @@ class Execution:
             if slave.name in self._by_name:
                 raise MasterError(f"two instances are named {slave.name!r}")
             self._by_name[slave.name] = slave
-        self.columns, self.values, self._gathers, self._wiring = self._wire(list(connections))
+        self.columns, self.values, self._input_indices, self._input_sources = self._wire(list(connections))
         #: Indices of the slaves whose inputs are set again after the outputs are read.
         self.feedthrough = [index for index, slave in enumerate(self.slaves)
                             if getattr(slave, "direct_feedthrough", False) is True and slave.inputs.size]
@@ -186,7 +186,7 @@ class Execution:
             slave.read_outputs()
         for _ in range(sweeps):
             before = self.values.copy()
-            for slave, gather in zip(self.slaves, self._gathers):
+            for slave, gather in zip(self.slaves, self._input_indices):
                 if gather is not None:
                     self.values.take(gather, out=slave.inputs)
                 if slave.inputs.size:
@@ -209,7 +209,7 @@ class Execution:
     def _pass_through(self) -> None:
         """Each feedthrough slave, in system order: inputs from the values, outputs read again."""
         for index in self.feedthrough:
-            slave, gather = self.slaves[index], self._gathers[index]
+            slave, gather = self.slaves[index], self._input_indices[index]
             if gather is not None:
                 self.values.take(gather, out=slave.inputs)
             slave.write_inputs()
@@ -251,13 +251,13 @@ class Execution:
         """
         self._require_slaves_in_step()
         self._require_healthy_slaves()
-        lean = not any(getattr(o, "wants_values", True) for o in self.observers)
-        kernel = self._kernel(lean)
+        connected_only = not any(getattr(o, "wants_values", True) for o in self.observers)
+        kernel = self._kernel(connected_only)
         try:
             if kernel is not None:
                 self._run_kernel(kernel, step_index)
             else:
-                self._run_python(step_index, lean)
+                self._run_python(step_index, connected_only)
         except StepFailed as failure:
             self._failure = failure
             self._kernels.clear()  # a kernel holds raw FMI calls of the failed instance
@@ -269,7 +269,7 @@ class Execution:
             self.ended_by = request
             raise
         finally:
-            if lean:
+            if connected_only:
                 for slave in self.slaves:
                     if not getattr(slave, "fatal", False):  # no call after a fatal status
                         slave.read_outputs()
@@ -309,17 +309,17 @@ class Execution:
                 " a chunk of C-kernel steps (an observer raised); restore a checkpoint to go on"
             )
 
-    def _kernel(self, lean: bool):
-        """The C kernel for this system (built once per lean/full reading), or None."""
+    def _kernel(self, connected_only: bool):
+        """The C kernel for this system (built once per connected-only or full reading), or None."""
         if pure_python_requested():
             return None
         from . import stepper  # FMI-specific: imported only when a run starts
 
-        key = (lean, self.algorithm, self.start_time, self.step_size)
+        key = (connected_only, self.algorithm, self.start_time, self.step_size)
         if key not in self._kernels:
             self._kernels[key] = stepper.kernel_for(
-                self.slaves, self._wiring, self.values, self.algorithm == "jacobi", self.start_time,
-                self.step_size, lean, feedthrough=self.feedthrough,
+                self.slaves, self._input_sources, self.values, self.algorithm == "jacobi", self.start_time,
+                self.step_size, connected_only, feedthrough=self.feedthrough,
             )
         return self._kernels[key]
 
@@ -373,7 +373,7 @@ class Execution:
             if slaves_at != k:
                 self._slaves_ahead = slaves_at
 
-    def _run_python(self, step_index: int, lean: bool) -> None:
+    def _run_python(self, step_index: int, connected_only: bool) -> None:
         """The Python loop, on a plan made once: per slave the gather (or None), its
         input array and its bound methods, so a step is a handful of local calls."""
         observers = self.observers
@@ -383,9 +383,9 @@ class Execution:
                 slave.inputs,
                 slave.write_inputs if slave.inputs.size else None,
                 slave.do_step,
-                getattr(slave, "read_connected", slave.read_outputs) if lean else slave.read_outputs,
+                getattr(slave, "read_connected", slave.read_outputs) if connected_only else slave.read_outputs,
             )
-            for slave, gather in zip(self.slaves, self._gathers)
+            for slave, gather in zip(self.slaves, self._input_indices)
         ]
         values = self.values
         take = values.take

@@ -103,9 +103,9 @@ class Slave(Protocol):
     # run): the master completes that communication step with the other slaves first.
     #
     # Optional, for the C stepping kernel (orchestrator.stepper):
-    #   stepping_calls(lean) -> (component, do_step, sets, gets[, abi]) or None
+    #   stepping_calls(connected_only) -> (component, do_step, sets, gets[, abi]) or None
     #       the raw calls that make up write_inputs, do_step and read_outputs
-    #       (read_connected if lean), abi "fmi2" (the default) or "fmi3" saying which
+    #       (read_connected if connected_only), abi "fmi2" (the default) or "fmi3" saying which
     #       calling convention they follow; None means "step me through my Python methods";
     #   fail(call_name, status, time=nan) -> raises the StepFailed for a failed call;
     #   step_flagged(event, terminate, early, time, step_size) (abi "fmi3") -> raises

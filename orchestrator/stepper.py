@@ -188,7 +188,7 @@ def _intact(library: Path) -> bool:
 
 # -- the kernel ------------------------------------------------------------------------------------
 def kernel_for(slaves: Sequence, wiring: Sequence, values: np.ndarray, jacobi: bool, start_time: float,
-               step_size: float, lean: bool, feedthrough: Sequence[int] = ()) -> "Kernel | None":
+               step_size: float, connected_only: bool, feedthrough: Sequence[int] = ()) -> "Kernel | None":
     """A Kernel for these slaves, or None: then the Python loop runs.  ``wiring`` has
     per slave (offset of its outputs in ``values``, value index of each input);
     ``feedthrough`` the slaves whose inputs are set and outputs read again after a
@@ -198,25 +198,25 @@ def kernel_for(slaves: Sequence, wiring: Sequence, values: np.ndarray, jacobi: b
     calls = []
     for slave in slaves:
         offer = getattr(slave, "stepping_calls", None)
-        found = offer(lean) if offer is not None else None
+        found = offer(connected_only) if offer is not None else None
         if found is None:
             return None  # this slave steps through its Python methods
         calls.append(found)
     lib = library()
     if lib is None:
         return None
-    return Kernel(lib, slaves, calls, wiring, values, jacobi, start_time, step_size, lean, feedthrough)
+    return Kernel(lib, slaves, calls, wiring, values, jacobi, start_time, step_size, connected_only, feedthrough)
 
 
 class Kernel:
     """The C tables for one Execution: per slave its set and get calls with value
     references, index arrays and buffers.  ``rows`` (CHUNK x values) receives the
-    values after each step unless ``lean``."""
+    values after each step unless ``connected_only``."""
 
-    def __init__(self, lib, slaves, calls, wiring, values, jacobi, start_time, step_size, lean,
+    def __init__(self, lib, slaves, calls, wiring, values, jacobi, start_time, step_size, connected_only,
                  feedthrough: Sequence[int] = ()) -> None:
         self.slaves = list(slaves)
-        self.rows = None if lean else np.empty((CHUNK, values.size))
+        self.rows = None if connected_only else np.empty((CHUNK, values.size))
         self.max_chunk = CHUNK
         self._values = values
         self._keep: list = []  # everything the C tables point to

@@ -48,7 +48,7 @@ def same_bits(a, b) -> bool:
 
 
 class Progress:
-    """A progress observer: wants no values (the lean rule), hears of every step."""
+    """A progress observer: wants no values (the connected-only rule), hears of every step."""
 
     wants_values = False
 
@@ -224,16 +224,16 @@ def typed_rows(fmu, algorithm, observers):
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-@pytest.mark.parametrize("lean", [False, True])
-def test_integer_and_boolean_values_and_gathered_inputs(typed_fmu, monkeypatch, used, algorithm, lean):
+@pytest.mark.parametrize("connected_only", [False, True])
+def test_integer_and_boolean_values_and_gathered_inputs(typed_fmu, monkeypatch, used, algorithm, connected_only):
     def run(label):
-        observer = Progress() if lean else Recorder()
+        observer = Progress() if connected_only else Recorder()
         values = typed_rows(typed_fmu, algorithm, [observer])
-        return values, (observer.steps if lean else observer.array.copy())
+        return values, (observer.steps if connected_only else observer.array.copy())
 
     (python_values, python_rows), (values, rows) = both(monkeypatch, used, run)
     assert same_bits(python_values, values)
-    if lean:
+    if connected_only:
         assert rows == python_rows and len(rows) == 2000
     else:
         assert same_bits(python_rows, rows) and rows.shape == (2001, 9)
