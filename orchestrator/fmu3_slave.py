@@ -159,6 +159,7 @@ class Fmu3Slave(FmuSlave):
     checks and messages, with FMI 3.0's calls)."""
 
     STATUS_NAMES = STATUS_NAMES
+    fatal_status = STATUS_NAMES[4]
     STATE_CALLS = dict(zip(STATE_OPERATIONS, ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState",
                                               "fmi3SerializeFMUState", "fmi3DeserializeFMUState")))
 

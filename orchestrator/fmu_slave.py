@@ -195,15 +195,12 @@ class FmuSlave:
 
     #: The status names of this FMI version, by value (messages name them).
     STATUS_NAMES: tuple[str, ...] = STATUS_NAMES
+    #: How the master names the status of a slave that failed fatally (protocol.Slave).
+    fatal_status = STATUS_NAMES[4]
     #: The FMU-state calls of this FMI version by what the slave does (messages name
     #: them; fmpy's method is the name without "fmiN"); the FMI 3.0 slave has its own.
     STATE_CALLS: dict[str, str] = dict(zip(STATE_OPERATIONS, ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
                                                               "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate")))
-
-    @property
-    def fatal_status(self) -> str:
-        """How the master names the status of a slave that failed fatally (protocol.Slave)."""
-        return self.STATUS_NAMES[4]
 
     def __init__(self, path: Path, name: str, logging_on: bool = True) -> None:
         from fmpy.fmi2 import FMU2Slave
