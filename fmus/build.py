@@ -135,9 +135,9 @@ def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
             for module in recipe.modules:
                 shutil.copy2(recipe.folder / module, staging / module)
                 project_files.append(staging / module)
-            support = staging / f"{recipe.prefix}_support.py"
-            shutil.copy2(FMU_FOLDER / "support.py", support)
-            project_files.append(support)
+            runtime = staging / f"{recipe.prefix}_runtime.py"
+            shutil.copy2(FMU_FOLDER / "pythonfmu_runtime.py", runtime)
+            project_files.append(runtime)
             for name, source in recipe.packages.items():
                 shutil.copytree(source, staging / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
                 project_files.append(staging / name)

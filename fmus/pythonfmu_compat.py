@@ -19,10 +19,10 @@ Here, applied by ``fmus/build.py``:
 * :func:`platform_binaries` - only the Linux binaries go into the FMU.
 
 Workarounds that cannot live here, because they must run inside the FMU (the build
-stages ``fmus/support.py`` into each one) or in the generic master (``orchestrator/``
+stages ``fmus/pythonfmu_runtime.py`` into each one) or in the generic master (``orchestrator/``
 never imports ``fmus/``); each one's docstring names the defect:
 
-* ``fmus/support.py``: the import of pythonfmu under the FMU's private name; the
+* ``fmus/pythonfmu_runtime.py``: the import of pythonfmu under the FMU's private name; the
   stderr copy of warnings and errors (``report``: pythonfmu passes the slave's log
   messages on only when the host turned debug logging on); ``refuse`` raises because
   a slave cannot return fmi2Error from pythonfmu, only raise (-> fmi2Fatal);
@@ -165,7 +165,7 @@ def private_resource_name(name: str, prefix: str) -> str:
     ``resources/pythonfmu/`` and the library puts that folder on ``sys.path``: two FMUs
     (ours, or ours and another vendor's) in one interpreter would share whichever
     ``pythonfmu`` was imported first, of whatever release.  Under a private name each
-    FMU imports its own (``fmus/support.py`` does the import).
+    FMU imports its own (``fmus/pythonfmu_runtime.py`` does the import).
     """
     public = "resources/pythonfmu/"
     return f"resources/{prefix}_pythonfmu/{name[len(public):]}" if name.startswith(public) else name

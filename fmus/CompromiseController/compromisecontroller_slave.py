@@ -6,7 +6,7 @@ A thin shell: the control law is the ``controller`` package of tora-cosim
 """
 
 from compromisecontroller_law import CompromiseLaw, CompromiseParameters, CompromiseResult, Ssgfpt
-from compromisecontroller_support import (
+from compromisecontroller_runtime import (
     Boolean,
     CommunicationGrid,
     ControllerCycles,

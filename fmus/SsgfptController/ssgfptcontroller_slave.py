@@ -6,7 +6,7 @@ this FMU as ``ssgfptcontroller_law``.
 """
 
 from ssgfptcontroller_law import ControlLaw, ControllerParameters, CycleResult, Ssgfpt, interface
-from ssgfptcontroller_support import (
+from ssgfptcontroller_runtime import (
     Boolean,
     CommunicationGrid,
     ControllerCycles,

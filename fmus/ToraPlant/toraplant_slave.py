@@ -13,7 +13,7 @@ from toraplant_physics import (
     PlantParameters,
     ToraDynamics,
 )
-from toraplant_support import (
+from toraplant_runtime import (
     CommunicationGrid,
     DefaultExperiment,
     FastRealAccess,

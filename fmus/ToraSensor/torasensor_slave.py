@@ -8,7 +8,7 @@ from the inputs set at the current communication point; fmi2DoStep commits the p
 import math
 
 from torasensor_model import INPUT_SIGNALS, OUTPUT_DEPENDENCIES, OUTPUT_SIGNALS, Sensor, SensorParameters  # noqa: F401
-from torasensor_support import (
+from torasensor_runtime import (
     CommunicationGrid,
     DefaultExperiment,
     FastRealAccess,

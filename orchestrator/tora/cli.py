@@ -372,7 +372,7 @@ def _main(argv: Sequence[str] | None) -> int:
         return _report(debug, EXIT_USAGE, f"error: {error}")
     if not getattr(args, "resumes_collection", False):  # the sweep resumes it before its cluster starts
         startup_gc.resume()
-    # The CLI shows the FMUs' messages through the FMI log itself (see fmus/support.py).
+    # The CLI shows the FMUs' messages through the FMI log itself (see fmus/pythonfmu_runtime.py).
     os.environ.setdefault("TORA_COSIM_FMU_STDERR", "0")
     logging.basicConfig(
         level=logging.DEBUG if args.debug else logging.WARNING,

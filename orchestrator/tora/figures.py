@@ -3,7 +3,7 @@ one y-range for both), and the list of every figure of a scenario folder.
 
 Slots are background bands labelled by axis; the tracking-error figures add |e| of
 both modes on a log scale; panels that limit their range mark what lies beyond it.
-The figures beyond the paper's are in :mod:`.figures_extra`.
+The figures beyond the paper's are in :mod:`.supplementary_figures`.
 """
 
 from __future__ import annotations
@@ -139,7 +139,7 @@ def write_figures(tables: Mapping[str, CycleTable], out_dir: Path, only: list[st
 
 def figure_jobs(folder: Path, system: Path, parameters: Mapping[str, object] | None = None) -> list[tuple]:
     """Every figure of a scenario folder as a picklable job (kind, folder, stem, ...)."""
-    from .figures_extra import EXTRA_FIGURES
+    from .supplementary_figures import EXTRA_FIGURES
 
     jobs = [("paper", str(folder), stem) for stem, _, _ in FIGURES]
     jobs += [("extra", str(folder), stem, str(system), dict(parameters or {})) for stem in EXTRA_FIGURES]
@@ -162,7 +162,7 @@ def _tables_of(folder: str) -> dict[str, CycleTable]:
 
 def draw_jobs(jobs: list[tuple]) -> list[Path]:
     """Draw the jobs of :func:`figure_jobs`; returns every file written."""
-    from .figures_extra import write_extra_figure
+    from .supplementary_figures import write_extra_figure
 
     paths = []
     for job in jobs:

@@ -190,8 +190,8 @@ def stale_products(out_dir: Path, scenarios: Sequence[str]) -> list[Path]:
     """What an earlier reproduce left of these scenarios: summary.md, metrics.json, the
     run CSVs, the figures and the comparison's files (removed before a new one writes)."""
     from .figures import FIGURES
-    from .figures_extra import EXTRA_FIGURES
     from .style import FORMATS
+    from .supplementary_figures import EXTRA_FIGURES
 
     stale = [out_dir / "summary.md"]
     stems = [stem for stem, _, _ in FIGURES] + list(EXTRA_FIGURES)

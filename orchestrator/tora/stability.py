@@ -125,7 +125,7 @@ def stability_map(
         frame.to_csv(folder / "stability_map.csv", index=False)
         paper = {"gain": values["controller"][f"Ac{axis}"],
                  "factor": values["controller"]["M_a"] / exact["M"]}
-        from .figures_extra import ssgfpt_functions, x_star_of_fmu
+        from .supplementary_figures import ssgfpt_functions, x_star_of_fmu
 
         c = values["controller"]
         _, _, _, F_prime = ssgfpt_functions(c["Kc"], c["Dc"], c["Jc"])

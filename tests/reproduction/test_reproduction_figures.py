@@ -10,8 +10,8 @@ import pytest
 
 from orchestrator.tora.cli import main
 from orchestrator.tora.figures import FIGURES
-from orchestrator.tora.figures_extra import EXTRA_FIGURES
 from orchestrator.tora.scenarios import SCENARIOS
+from orchestrator.tora.supplementary_figures import EXTRA_FIGURES
 
 MIN_DPI = 200
 #: A single journal column, the width the figures are drawn for [in].

@@ -1,8 +1,9 @@
-"""What both slave classes share: pythonfmu under a private name, variable registration
-from a parameter dataclass, and validation that names the bad variable.
+"""The runtime inside each pythonfmu FMU of the project: pythonfmu under a private name,
+variable registration from a parameter dataclass, validation that names the bad
+variable, and the controllers' common slave.
 
 The build stages this file into each FMU under a name of its own
-(``<prefix>_support``) and ships pythonfmu beside it as ``<prefix>_pythonfmu``, so two
+(``<prefix>_runtime``) and ships pythonfmu beside it as ``<prefix>_pythonfmu``, so two
 of our FMUs, or ours and another vendor's pythonfmu FMU, never share a module in one
 interpreter (pythonfmu's builder, ``pythonfmu/builder.py``, ships it as
 ``resources/pythonfmu/``, which every FMU puts on the one ``sys.path``).  While
@@ -19,7 +20,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-_PREFIX = __name__.rsplit("_support", 1)[0]
+_PREFIX = __name__.rsplit("_runtime", 1)[0]
 if (Path(__file__).parent / f"{_PREFIX}_pythonfmu").is_dir():  # inside the FMU
     _pythonfmu = importlib.import_module(f"{_PREFIX}_pythonfmu")
 else:  # at build time, inside pythonfmu's builder
