@@ -53,6 +53,7 @@ __all__ = [
     "NativeFmu",
     "build_native",
     "build_native_plant",
+    "load_model_module",
     "check_variable_table",
     "model_variables",
     "render_variable_table",
@@ -120,12 +121,12 @@ class NativeFmu:
         return (self.source, *COMMON_SOURCES, *GLUE_SOURCES[fmi_version])
 
 
-def load_physics() -> ModuleType:
-    """toraplant_physics.py, imported by path under a name of its own (it is not a package)."""
-    name = "_tora_native_build_physics"
-    spec = importlib.util.spec_from_file_location(name, PHYSICS)
+def load_model_module(path: Path, name: str) -> ModuleType:
+    """A model's Python module that ships inside its FMU (not part of a package),
+    imported by path under a name of the build's own, and not left in sys.modules."""
+    spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
-        raise NativeBuildError(f"cannot import {PHYSICS}")
+        raise NativeBuildError(f"cannot import {path}")
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module  # dataclasses looks the module up while it builds the class
     try:
@@ -133,6 +134,11 @@ def load_physics() -> ModuleType:
     finally:
         del sys.modules[name]
     return module
+
+
+def load_physics() -> ModuleType:
+    """toraplant_physics.py, the plant's physics (parameters, signals, start values)."""
+    return load_model_module(PHYSICS, "_tora_native_build_physics")
 
 
 def describe(text: str, unit: str) -> str:

@@ -11,7 +11,6 @@ A separate recipe beside fmus/native_build.py's: that module is not changed for 
 from __future__ import annotations
 
 import functools
-import importlib.util
 import sys
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -20,7 +19,15 @@ from typing import Sequence
 
 from orchestrator.compilers import Platform
 
-from .native_build import FMU_FOLDER, NativeBuildError, NativeFmu, build_native, describe, render_variable_table
+from .native_build import (
+    FMU_FOLDER,
+    NativeBuildError,
+    NativeFmu,
+    build_native,
+    describe,
+    load_model_module,
+    render_variable_table,
+)
 
 __all__ = ["MODEL_IDENTIFIER", "SOURCE", "FeedthroughFmu", "build_native_sensor", "model_variables", "sensor_fmu"]
 
@@ -39,18 +46,8 @@ class FeedthroughFmu(NativeFmu):
 
 
 def load_model() -> ModuleType:
-    """torasensor_model.py, imported by path under a name of its own (it is not a package)."""
-    name = "_tora_native_build_sensor"
-    spec = importlib.util.spec_from_file_location(name, MODEL)
-    if spec is None or spec.loader is None:
-        raise NativeBuildError(f"cannot import {MODEL}")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses looks the module up while it builds the class
-    try:
-        spec.loader.exec_module(module)
-    finally:
-        del sys.modules[name]
-    return module
+    """torasensor_model.py, the sensor's plain model (parameters, channels)."""
+    return load_model_module(MODEL, "_tora_native_build_sensor")
 
 
 def model_variables(model: ModuleType | None = None) -> list[dict]:

@@ -11,6 +11,7 @@ import shutil
 import subprocess
 import sys
 import zipfile
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -109,3 +110,19 @@ def kinematic_law(e0: float, de0: float, duration: float, lam: float) -> float:
     """The tracking error ``duration`` after (e0, e0') under (Λ + d/dt)² e = 0,
     eq. (8b): what the adaptive law realizes once the response equals the desired."""
     return (e0 + (de0 + lam * e0) * duration) * math.exp(-lam * duration)
+
+
+@contextmanager
+def loopback_dask_client(workers: int = 2):
+    """A Dask scheduler and ``workers`` single-threaded worker processes on loopback, and a
+    client of theirs; all stopped when the block ends."""
+    from dask.distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address="127.0.0.1:0")
+    dask_client = Client(cluster, timeout="30s")
+    try:
+        yield dask_client
+    finally:
+        dask_client.close(timeout=30)
+        cluster.close(timeout=30)

@@ -32,6 +32,7 @@ from orchestrator.tora.sweep import (
     run_key,
     sweep,
 )
+from tests.helpers import loopback_dask_client
 
 DASK = Path(sys.executable).with_name("dask")
 if not DASK.exists():  # pragma: no cover - dask installed outside this interpreter's folder
@@ -57,16 +58,8 @@ def deadline():
 @pytest.fixture(scope="module")
 def client():
     """One LocalCluster of 2 single-threaded worker processes for the API tests."""
-    from dask.distributed import Client, LocalCluster
-
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address="127.0.0.1:0")
-    dask_client = Client(cluster, timeout="30s")
-    try:
+    with loopback_dask_client() as dask_client:
         yield dask_client
-    finally:
-        dask_client.close(timeout=30)
-        cluster.close(timeout=30)
 
 
 def single_run_metrics(system_file, parameters, stop_time):

@@ -15,6 +15,7 @@ import pytest
 
 from orchestrator.tora.noise_study import REMEDIES, robustness_study
 from orchestrator.tora.sensed import NATIVE_SENSED_SYSTEM_FILE
+from tests.helpers import loopback_dask_client
 
 
 def test_bad_sigmas_are_refused_in_one_line():
@@ -28,16 +29,8 @@ def test_bad_sigmas_are_refused_in_one_line():
 @pytest.fixture(scope="module")
 def client():
     """A Dask scheduler and two worker processes on loopback, stopped after the module."""
-    from dask.distributed import Client, LocalCluster
-
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address="127.0.0.1:0")
-    dask_client = Client(cluster, timeout="30s")
-    try:
+    with loopback_dask_client() as dask_client:
         yield dask_client
-    finally:
-        dask_client.close(timeout=30)
-        cluster.close(timeout=30)
 
 
 def test_a_short_study_on_dask_writes_the_claim_the_figures_and_the_rows(built, client, tmp_path):
