@@ -157,9 +157,16 @@ class Sensor:
     """The nine channels over the communication points n = 0, 1, 2, ...
 
     ``outputs(x)`` is what the sensor reads at point n for the true values x (set at
-    that point), from the state committed at n - 1; ``commit(x, h)`` makes point n's
+    that point), from the state committed at n - 1; ``commit(x, y, h)`` makes point n's
     samples and filter states the past and moves to n + 1, with h the step size of
     the step that starts at n (it sets the low-pass's factor at n + 1).
+
+    The FMU's rule on top of these: ``read(x)`` is a get at point n (its inputs and
+    outputs are remembered as point n's last evaluation), ``advance(x, h)`` a doStep
+    with the inputs x set now, which commits the last evaluation at n, not x (x only
+    when there was no read at n).  A master that sets the inputs of point n + 1 before
+    the doStep at n (Gauss-Seidel, the sensor after the plant) thus still records the
+    sample it read at n.
     """
 
     def __init__(self, params) -> None:
@@ -176,6 +183,8 @@ class Sensor:
         self.history = [[0.0] * d for d in self.delay]
         self.filtered = [0.0] * len(CHANNELS)  # y[n - 1]
         self.step = 0.0  # h of the last committed step
+        #: (inputs, outputs) of the last read at point n; None: no read since the last commit.
+        self.evaluation: tuple[list[float], list[float]] | None = None
 
     def _sample(self, c: int, x: float) -> float:
         d = self.delay[c]
@@ -206,6 +215,24 @@ class Sensor:
             result.append(v)
         return result
 
+    def read(self, x) -> list[float]:
+        """The measured values at point n for the inputs x, remembered as point n's last evaluation."""
+        y = self.outputs(x)
+        self.evaluation = (list(x), list(y))
+        return y
+
+    def committed_inputs(self, x) -> list[float]:
+        """The inputs a doStep at point n commits when x is set now: the last read's, else x."""
+        return list(self.evaluation[0] if self.evaluation is not None else x)
+
+    def advance(self, x, step: float) -> None:
+        """doStep at point n with the inputs x set now: commit the last evaluation at n
+        (evaluate x first if there was no read at n), then n + 1."""
+        if self.evaluation is None:
+            self.read(x)
+        inputs, outputs = self.evaluation
+        self.commit(inputs, outputs, step)
+
     def commit(self, x, y, step: float) -> None:
         """Point n done: its inputs x and outputs y become the past; n + 1 next."""
         for c, d in enumerate(self.delay):
@@ -214,13 +241,17 @@ class Sensor:
         self.filtered = list(y)
         self.step = step
         self.n += 1
+        self.evaluation = None
 
     def snapshot(self) -> dict:
+        evaluation = None if self.evaluation is None else [list(v) for v in self.evaluation]
         return {"n": self.n, "history": [list(h) for h in self.history], "filtered": list(self.filtered),
-                "step": self.step}
+                "step": self.step, "evaluation": evaluation}
 
     def restore(self, snapshot: dict) -> None:
         self.n = snapshot["n"]
         self.history = [list(h) for h in snapshot["history"]]
         self.filtered = list(snapshot["filtered"])
         self.step = snapshot["step"]
+        evaluation = snapshot["evaluation"]
+        self.evaluation = None if evaluation is None else (list(evaluation[0]), list(evaluation[1]))

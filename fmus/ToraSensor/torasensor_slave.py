@@ -2,7 +2,8 @@
 as an FMI 2.0 co-simulation slave with direct feedthrough.
 
 A thin shell: the sensor is in torasensor_model.  Outputs are evaluated when read,
-from the inputs set at the current communication point; fmi2DoStep commits the point.
+from the inputs set at the current communication point; fmi2DoStep commits the point
+from its last evaluation (Sensor.advance), even if inputs were set after that read.
 """
 
 import math
@@ -47,7 +48,7 @@ class ToraSensor(FastRealAccess, Fmi2Slave):
         self.prepare_real_access()
         self._input_references = {vr for vr, v in self.vars.items() if v.name in INPUT_NAMES}
         self._sensor = None
-        self._evaluated = False  # the outputs reflect the inputs set at this point
+        self._evaluated = False  # the outputs reflect the inputs as set now (the model keeps the last read)
         self._grid = CommunicationGrid()
 
     # -- initialization --------------------------------------------------------------
@@ -80,32 +81,47 @@ class ToraSensor(FastRealAccess, Fmi2Slave):
             params = current_parameters(self, SensorParameters)
             if params.problems():
                 return
-            sensor = Sensor(params)
-        for name, value in zip(OUTPUT_NAMES, sensor.outputs(self._inputs())):
+            outputs = Sensor(params).outputs(self._inputs())
+        else:
+            outputs = sensor.read(self._inputs())  # point n's last evaluation, which doStep commits
+        for name, value in zip(OUTPUT_NAMES, outputs):
             setattr(self, name, value)
         self._evaluated = self._sensor is not None
 
-    def get_real(self, vrs):
+    def _before_read(self):
         if not self._evaluated:
             self._evaluate()
+
+    # Any read evaluates, as in the native twin (its core evaluates before every get):
+    # what a doStep commits must not depend on the type of the last value read.
+    def get_real(self, vrs):
+        self._before_read()
         return super().get_real(vrs)
+
+    def get_integer(self, vrs):
+        self._before_read()
+        return super().get_integer(vrs)
+
+    def get_boolean(self, vrs):
+        self._before_read()
+        return super().get_boolean(vrs)
 
     def set_real(self, vrs, values):
         super().set_real(vrs, values)
         if self._evaluated and not self._input_references.isdisjoint(vrs):
-            self._evaluated = False
+            self._evaluated = False  # stale outputs; the last read stays what doStep commits
 
     # -- stepping ------------------------------------------------------------------------
     def do_step(self, current_time, step_size):
         inputs = self._inputs()
-        for name, value in zip(INPUT_NAMES, inputs):
+        for name, value in zip(INPUT_NAMES, self._sensor.committed_inputs(inputs)):
             if not math.isfinite(value):
                 report(self, f"input {name} = {value!r} is not finite at t = {current_time!r}", Fmi2Status.error)
                 return False
         step = self._grid.snap(current_time, step_size)[1]
-        if not self._evaluated:
-            self._evaluate()
-        self._sensor.commit(inputs, [getattr(self, name) for name in OUTPUT_NAMES], step)
+        if self._sensor.evaluation is None:
+            self._evaluate()  # no read at this point: the outputs of the inputs set now
+        self._sensor.advance(inputs, step)
         self._evaluated = False
         return True
 

@@ -4,7 +4,8 @@
  * parameters and the hooks of the version-neutral model interface
  * (fmus/native/model.h); the FMI glue (fmi2_functions.c, fmi3_functions.c) makes it
  * an FMI 2.0 or 3.0 co-simulation FMU with direct feedthrough (the evaluate hook:
- * outputs are computed when read, from the inputs set at the communication point).
+ * outputs are computed when read, from the inputs set at the communication point;
+ * doStep commits the point from its last evaluation, as Sensor.advance does).
  *
  * A port of fmus/ToraSensor/torasensor_model.py (Sensor, the generator, the
  * problems of SensorParameters) and of the behaviour of torasensor_slave.py,
@@ -173,8 +174,10 @@ typedef struct {
     int64_t n;                  /* the communication point: doSteps since initialization */
     double step;                /* h of the last committed step */
     int32_t running;            /* initialization has ended */
-    int32_t reserved;
+    int32_t evaluated;          /* point n was read: its last evaluation is below (Sensor.evaluation) */
     double filtered[N_CHANNELS]; /* y[n - 1] */
+    double evaluated_inputs[N_CHANNELS];  /* the inputs of the last read at point n */
+    double evaluated_outputs[N_CHANNELS]; /* and its outputs */
     /* per channel with a delay d: x[k] at k mod d (the last d committed samples) */
     double history[N_CHANNELS][MAX_DELAY];
 } Sensor;
@@ -215,6 +218,7 @@ static void sensor_commit(const double *values, Sensor *s, const double *x, cons
     }
     s->step = step;
     s->n += 1;
+    s->evaluated = 0;
 }
 
 /* ---------------------------------------------------------------------------------
@@ -242,34 +246,42 @@ static Status sensor_exit_initialization(Instance *inst) {
     return STATUS_OK;
 }
 
-/* Direct feedthrough: the outputs at point n from the inputs set now. */
+/* Direct feedthrough: the outputs at point n from the inputs set now, remembered as
+ * point n's last evaluation (Sensor.read). */
 static Status sensor_evaluate(Instance *inst) {
     double *values = fmu_values(inst);
-    sensor_outputs(values, (const Sensor *)fmu_data(inst), values + INPUTS, values + OUTPUTS);
+    Sensor *s = (Sensor *)fmu_data(inst);
+    sensor_outputs(values, s, values + INPUTS, values + OUTPUTS);
+    memcpy(s->evaluated_inputs, values + INPUTS, sizeof s->evaluated_inputs);
+    memcpy(s->evaluated_outputs, values + OUTPUTS, sizeof s->evaluated_outputs);
+    s->evaluated = 1;
     return STATUS_OK;
 }
 
-/* fmi2DoStep(t_n, h): commit point n from the inputs as last set, then n + 1. */
+/* fmi2DoStep(t_n, h): commit point n from its last evaluation (Sensor.advance: the
+ * inputs set after the last read do not count; with no read at n, the inputs set
+ * now), then n + 1. */
 static Status sensor_do_step(Instance *inst, double raw_time, double time, double step) {
     char text[256];
     double *values = fmu_values(inst);
     Sensor *s = (Sensor *)fmu_data(inst);
+    const double *committed = s->evaluated ? s->evaluated_inputs : values + INPUTS; /* Sensor.committed_inputs */
     int c;
     (void)time;
     for (c = 0; c < N_CHANNELS; c++)
-        if (!isfinite(values[INPUTS + c])) {
+        if (!isfinite(committed[c])) {
             snprintf(text, sizeof text, "input %s = %s is not finite at t = %s", VARIABLE_NAMES[INPUTS + c],
-                     py_repr(values[INPUTS + c]).text, py_repr(raw_time).text);
+                     py_repr(committed[c]).text, py_repr(raw_time).text);
             return fmu_fail(inst, text);
         }
-    sensor_outputs(values, s, values + INPUTS, values + OUTPUTS);
-    sensor_commit(values, s, values + INPUTS, values + OUTPUTS, step);
+    if (!s->evaluated) sensor_evaluate(inst); /* no read at this point */
+    sensor_commit(values, s, s->evaluated_inputs, s->evaluated_outputs, step);
     return STATUS_OK;
 }
 
 static int sensor_valid_data(const void *data) {
     const Sensor *s = (const Sensor *)data;
-    return (s->running == 0 || s->running == 1) && s->n >= 0;
+    return (s->running == 0 || s->running == 1) && (s->evaluated == 0 || s->evaluated == 1) && s->n >= 0;
 }
 
 const Model MODEL = {
@@ -282,7 +294,7 @@ const Model MODEL = {
     TYPES,
     sizeof(Sensor),
     0x53454e53u, /* "SENS" */
-    1u,          /* layout of the state block */
+    2u,          /* layout of the state block (2: with the last evaluation) */
     {'S', 'E', 'N', 'S', 'N', 'A', 'T', '\0'},
     sensor_preview,
     sensor_exit_initialization,

@@ -182,6 +182,36 @@ def test_a_step_without_a_read_commits_the_inputs_set(sensing, model):
     assert sensor.read([1.0] * len(INPUTS))[1] == 7.0
 
 
+def test_a_step_commits_the_last_read_not_the_inputs_set_after_it(sensing, model):
+    """Gauss-Seidel with the sensor after the plant: the inputs of point n + 1 are set
+    before doStep(t_n); the step still commits what was read at n."""
+    rows = signal_rows(200, seed=6)
+    sensor = sensing(model)
+    sensor.initialize(**NOISY)
+    out = [sensor.read(rows[0])]
+    for n in range(1, len(rows)):
+        sensor.fmu.setReal(sensor.input_refs, rows[n])
+        sensor.step()
+        out.append(sensor.fmu.getReal(sensor.output_refs))
+    assert bits(out) == bits(model_rows(rows, NOISY))
+
+
+def test_any_read_counts_as_the_last_evaluation_in_both_twins(sensing):
+    """The native core evaluates before every get, so the pythonfmu FMU does too: an
+    Integer read after new inputs makes them the ones the step commits."""
+    runs = {}
+    for model in (PYTHON, NATIVE):
+        sensor = sensing(model, model)
+        sensor.initialize(delay_q1=1, seed=3)
+        sensor.read([1.0] * len(INPUTS))
+        sensor.fmu.setReal(sensor.input_refs, [2.0] * len(INPUTS))
+        assert sensor.fmu.getInteger([sensor.variables["seed"].valueReference]) == [3]
+        sensor.fmu.setReal(sensor.input_refs, [4.0] * len(INPUTS))
+        sensor.step()
+        runs[model] = sensor.read([8.0] * len(INPUTS))
+    assert runs[PYTHON] == runs[NATIVE] and runs[NATIVE][0] == 2.0
+
+
 def test_the_fmu_is_the_model_bit_for_bit(sensing, model):
     rows = signal_rows(400, seed=2)
     sensor = sensing(model)

@@ -102,6 +102,18 @@ def test_the_jacobi_delay_set_delays_what_the_controller_reads_by_whole_steps(bu
             assert same_bits(measured[delay:], true[:-delay]), (delay, name)
 
 
+@pytest.mark.parametrize("system", [SENSED_SYSTEM_FILE, NATIVE_SENSED_SYSTEM_FILE])
+def test_the_gauss_seidel_delay_set_delays_what_the_controller_reads_by_whole_steps(built, system):
+    """The sensor steps after the plant, which has set the inputs of point n + 1 before
+    the sensor's doStep(t_n): the step commits the sample read at n all the same."""
+    for delay in (1, 2):
+        frame = api.simulate(built / system, stop_time=0.3, algorithm="gauss-seidel",
+                             parameter_set=delay_set_name(delay))
+        for name in CHANNELS:
+            measured, true = frame[f"sensor.{name}_measured"].to_numpy(), frame[f"plant.{name}"].to_numpy()
+            assert same_bits(measured[delay:], true[:-delay]), (system, delay, name)
+
+
 def test_the_sensed_systems_are_found_by_name_in_a_build(built):
     assert default_system(built, sensed=True) == built / SENSED_SYSTEM_FILE
     assert default_system(built, native=True, sensed=True) == built / NATIVE_SENSED_SYSTEM_FILE

@@ -184,6 +184,45 @@ def test_outputs_change_nothing_and_commit_moves_on():
     assert sensor.n == 1 and sensor.outputs(x) != first
 
 
+def test_a_step_commits_the_last_read_not_the_inputs_set_after_it():
+    """Gauss-Seidel with the sensor after the plant: read at n, the inputs of n + 1 set,
+    then doStep(t_n). The history sample and the filter state of n are the read ones."""
+    values = dict(delay_q1=1, delay_dq1=2, tau_ddq1=0.01, sigma_ddq2=0.1, delay_ddq2=1)
+    rows = [[float(k + 1) + 0.125 * c for c in range(N_CHANNELS)] for k in range(8)]
+    sensor = Sensor(params(**values))
+    first = sensor.read(rows[0])
+    sensor.advance(rows[1], 0.001)  # point 0 committed with rows[1] set
+    assert sensor.history[0][0] == rows[0][0] and sensor.filtered == first
+    read = [first, sensor.read(rows[1])]
+    for n in range(1, len(rows) - 1):
+        sensor.advance(rows[n + 1], 0.001)
+        read.append(sensor.read(rows[n + 1]))
+    assert bits(sum(read, [])) == bits(sum(run(Sensor(params(**values)), rows), []))
+    assert read[3][0] == rows[2][0] and read[3][3] == rows[1][3]  # whole steps: d = 1 and d = 2
+
+
+def test_a_step_without_a_read_commits_the_inputs_set_and_a_read_again_replaces_the_last():
+    sensor = Sensor(params(delay_q2=1, tau_q3=0.01))
+    sensor.advance([7.0] * N_CHANNELS, 0.001)  # nothing read at point 0: the inputs set are evaluated
+    assert sensor.read([1.0] * N_CHANNELS)[1] == 7.0
+    sensor.read([2.0] * N_CHANNELS)  # read twice at point 1: the last read counts
+    sensor.advance([5.0] * N_CHANNELS, 0.001)
+    assert sensor.history[1][0] == 2.0 and sensor.evaluation is None
+    assert sensor.read([3.0] * N_CHANNELS)[1] == 2.0
+
+
+def test_the_last_read_is_part_of_the_snapshot():
+    p = params(delay_q1=2, tau_dq2=0.02)
+    sensor = Sensor(p)
+    run(sensor, [[0.5] * N_CHANNELS] * 3)
+    sensor.read([1.5] * N_CHANNELS)
+    copy = Sensor(p)
+    copy.restore(sensor.snapshot())
+    for s in (sensor, copy):
+        s.advance([9.0] * N_CHANNELS, 0.001)
+    assert copy.snapshot() == sensor.snapshot() and copy.history[0][1] == 1.5
+
+
 def test_snapshot_and_restore_continue_the_same_stream():
     p = params(seed=9, sigma_q1=0.1, delay_q2=4, tau_ddq2=0.05, quantum_q3=1e-3, sigma_q3=1e-3)
     rng = np.random.default_rng(1)
