@@ -278,6 +278,20 @@ def test_a_non_finite_input_fails_the_step_with_one_line(sensing, model):
     assert sensor.errors()[:1] == ["sensor: input q3 = nan is not finite at t = 0.0"]
 
 
+def test_a_non_finite_input_fails_the_step_that_commits_it(sensing, model):
+    """Set after the read at point 0 it is point 1's input: step 0 goes through, step 1 fails."""
+    sensor = sensing(model)
+    sensor.initialize()
+    sensor.read([0.0] * len(INPUTS))
+    sensor.fmu.setReal(sensor.input_refs, [0.0, 0.0, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    sensor.step()
+    assert sensor.errors() == []
+    assert math.isnan(sensor.fmu.getReal(sensor.output_refs)[2])
+    status = sensor.fmu._functions["fmi2DoStep"](sensor.fmu.component, ctypes.c_double(0.001), ctypes.c_double(0.001), 1)
+    assert status == fmi2Error
+    assert sensor.errors()[:1] == ["sensor: input q3 = nan is not finite at t = 0.001"]
+
+
 def test_a_fixed_parameter_is_refused_after_initialization(sensing, model):
     sensor = sensing(model)
     sensor.initialize()
