@@ -182,6 +182,36 @@ def test_a_step_without_a_read_commits_the_inputs_set(sensing, model):
     assert sensor.read([1.0] * len(INPUTS))[1] == 7.0
 
 
+def test_a_step_commits_the_last_read_not_the_inputs_set_after_it(sensing, model):
+    """Gauss-Seidel with the sensor after the plant: the inputs of point n + 1 are set
+    before doStep(t_n); the step still commits what was read at n."""
+    rows = signal_rows(200, seed=6)
+    sensor = sensing(model)
+    sensor.initialize(**NOISY)
+    out = [sensor.read(rows[0])]
+    for n in range(1, len(rows)):
+        sensor.fmu.setReal(sensor.input_refs, rows[n])
+        sensor.step()
+        out.append(sensor.fmu.getReal(sensor.output_refs))
+    assert bits(out) == bits(model_rows(rows, NOISY))
+
+
+def test_any_read_counts_as_the_last_evaluation_in_both_twins(sensing):
+    """The native core evaluates before every get, so the pythonfmu FMU does too: an
+    Integer read after new inputs makes them the ones the step commits."""
+    runs = {}
+    for model in (PYTHON, NATIVE):
+        sensor = sensing(model, model)
+        sensor.initialize(delay_q1=1, seed=3)
+        sensor.read([1.0] * len(INPUTS))
+        sensor.fmu.setReal(sensor.input_refs, [2.0] * len(INPUTS))
+        assert sensor.fmu.getInteger([sensor.variables["seed"].valueReference]) == [3]
+        sensor.fmu.setReal(sensor.input_refs, [4.0] * len(INPUTS))
+        sensor.step()
+        runs[model] = sensor.read([8.0] * len(INPUTS))
+    assert runs[PYTHON] == runs[NATIVE] and runs[NATIVE][0] == 2.0
+
+
 def test_the_fmu_is_the_model_bit_for_bit(sensing, model):
     rows = signal_rows(400, seed=2)
     sensor = sensing(model)
@@ -246,6 +276,20 @@ def test_a_non_finite_input_fails_the_step_with_one_line(sensing, model):
     status = sensor.fmu._functions["fmi2DoStep"](sensor.fmu.component, ctypes.c_double(0.0), ctypes.c_double(0.001), 1)
     assert status == fmi2Error
     assert sensor.errors()[:1] == ["sensor: input q3 = nan is not finite at t = 0.0"]
+
+
+def test_a_non_finite_input_fails_the_step_that_commits_it(sensing, model):
+    """Set after the read at point 0 it is point 1's input: step 0 goes through, step 1 fails."""
+    sensor = sensing(model)
+    sensor.initialize()
+    sensor.read([0.0] * len(INPUTS))
+    sensor.fmu.setReal(sensor.input_refs, [0.0, 0.0, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    sensor.step()
+    assert sensor.errors() == []
+    assert math.isnan(sensor.fmu.getReal(sensor.output_refs)[2])
+    status = sensor.fmu._functions["fmi2DoStep"](sensor.fmu.component, ctypes.c_double(0.001), ctypes.c_double(0.001), 1)
+    assert status == fmi2Error
+    assert sensor.errors()[:1] == ["sensor: input q3 = nan is not finite at t = 0.001"]
 
 
 def test_a_fixed_parameter_is_refused_after_initialization(sensing, model):
