@@ -210,6 +210,13 @@ Status exit_initialization(Instance *inst) {
 Status do_step(Instance *inst, double time, double step) {
     double snapped_time = time, snapped_step = step;
     Status status;
+    if (!isfinite(time) || !isfinite(step) || step < 0.0) {  /* the shim's check for pythonfmu FMUs too */
+        char text[256];
+        snprintf(text, sizeof text, "the communication step from t = %.17g by %.17g s is refused: its time and "
+                 "step size must be finite, the step size not negative", time, step);
+        inst->state->mode = MODE_ERROR;
+        return fmu_fail(inst, text);
+    }
     grid_snap(&inst->state->grid, &snapped_time, &snapped_step);
     status = MODEL.do_step(inst, time, snapped_time, snapped_step);
     if (status <= STATUS_WARNING)

@@ -22,6 +22,8 @@
  *   - reports a failed step as fmi2Error: pythonfmu's fmi2DoStep returns
  *     fmi2Discard when do_step returns false (cppfmu/fmi_functions.cpp), which
  *     tells a master it may retry with a smaller step; our slaves fail only for good;
+ *   - refuses a communication step whose time or size is not finite, or whose size is
+ *     negative (pythonfmu hands it to the slave, and the controllers step on);
  *   - keeps the FMI 2.0 co-simulation state machine, which pythonfmu does not: a
  *     call in a mode the standard forbids it in (MODES_ below, FMI 2.0.4 section
  *     4.2.4) returns fmi2Error after one message and does not reach pythonfmu;
@@ -59,6 +61,7 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -510,6 +513,15 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
 {
     fmi2Status status;
     ADMIT(c, DoStep, MODES_DoStep)
+    if (!isfinite(currentCommunicationPoint) || !isfinite(communicationStepSize) || communicationStepSize < 0.0) {
+        char text[512];  /* pythonfmu's controllers would step on (fmus/native/instance.c checks the same) */
+        snprintf(text, sizeof text, "%s: the communication step from t = %.17g by %.17g s is refused: its time and "
+                 "step size must be finite, the step size not negative", s->name, currentCommunicationPoint,
+                 communicationStepSize);
+        report(&s->host, s->name, text);
+        s->mode = MODE_ERROR;
+        return fmi2Error;
+    }
     status = real_DoStep(s->real, currentCommunicationPoint, communicationStepSize,
                          noSetFMUStatePriorToCurrentCommunicationPoint);
     return settle(s, status == fmi2Discard ? fmi2Error : status);
