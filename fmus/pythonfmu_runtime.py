@@ -36,6 +36,7 @@ DefaultExperiment = _pythonfmu.DefaultExperiment
 Fmi2Status = importlib.import_module(f"{_pythonfmu.__name__}.enums").Fmi2Status
 
 __all__ = [
+    "accepted_parameters",
     "Boolean",
     "CommunicationGrid",
     "ControllerCycles",
@@ -232,6 +233,15 @@ def current_parameters(slave, parameter_class):
     return parameter_class(**{f.name: getattr(slave, f.name) for f in fields(parameter_class)})
 
 
+def accepted_parameters(slave, parameter_class):
+    """The slave's parameters at the end of initialization, or a refusal naming each problem."""
+    params = current_parameters(slave, parameter_class)
+    problems = params.problems()
+    if problems:
+        refuse(slave, "; ".join(problems))
+    return params
+
+
 class ControllerCycles:
     """Mixin: the life cycle both controller slaves share, around a control law.
 
@@ -263,10 +273,7 @@ class ControllerCycles:
         self._law = None
 
     def exit_initialization_mode(self):
-        params = current_parameters(self, self.PARAMETERS)
-        problems = params.problems()
-        if problems:
-            refuse(self, "; ".join(problems))
+        params = accepted_parameters(self, self.PARAMETERS)
         self._law = self.make_law(params)
         self.x_star = self._law.x_star
         self.write_outputs(self._law.initial_outputs(self._start_time))

@@ -21,6 +21,7 @@ from toraplant_runtime import (
     Fmi2Slave,
     Fmi2Status,
     Real,
+    accepted_parameters,
     capture_state,
     current_parameters,
     refuse,
@@ -60,10 +61,7 @@ class ToraPlant(FastRealAccess, Fmi2Slave):
         self._dynamics = None
 
     def exit_initialization_mode(self):
-        params = current_parameters(self, PlantParameters)
-        problems = params.problems()
-        if problems:
-            refuse(self, "; ".join(problems))
+        params = accepted_parameters(self, PlantParameters)
         self._dynamics = ToraDynamics.from_parameters(params)
         self._integrator = DormandPrince45(self._dynamics, params.rtol, params.atol)
         self._state = params.initial_state

@@ -18,9 +18,9 @@ from torasensor_runtime import (
     Fmi2Status,
     Fmi2Variability,
     Real,
+    accepted_parameters,
     capture_state,
     current_parameters,
-    refuse,
     register_parameters,
     register_signals,
     report,
@@ -59,10 +59,7 @@ class ToraSensor(FastRealAccess, Fmi2Slave):
         self._sensor = None
 
     def exit_initialization_mode(self):
-        params = current_parameters(self, SensorParameters)
-        problems = params.problems()
-        if problems:
-            refuse(self, "; ".join(problems))
+        params = accepted_parameters(self, SensorParameters)
         self._sensor = Sensor(params)
         self._evaluated = False
 
