@@ -27,7 +27,7 @@ from tests.platforms import TUPLES
 
 pytestmark = [pytest.mark.integration, pytest.mark.fmu_build]
 
-MODELS = ("ToraPlantNative", "SsgfptControllerNative")
+MODELS = ("ToraPlantNative", "SsgfptControllerNative", "ToraSensorNative")
 VERSIONS = ("2.0", "3.0")
 STEP = 0.001
 LOOP_STEPS = 30000  # 30 s
@@ -41,9 +41,11 @@ WINDOWS_RELATIVE = 1e-12
 WINDOWS_TORQUE_RELATIVE = 1e-11
 KIND = {"Real": "r", "Float64": "r", "Integer": "i", "Int32": "i", "Boolean": "b"}
 SIGNALS = [f"{kind}{i}" for kind in ("q", "dq", "ddq") for i in (1, 2, 3)]
-FIXED = {"ToraPlantNative": "M", "SsgfptControllerNative": "Kc"}
+FIXED = {"ToraPlantNative": "M", "SsgfptControllerNative": "Kc", "ToraSensorNative": "seed"}
 STATE_CASES = {"ToraPlantNative": ({"Q1": "1.0"}, ["q1", "q2", "q3", "dq1", "ddq3"]),
-               "SsgfptControllerNative": ({"Lambda": "5.0"}, ["Q1", "qN1", "qN2", "ddq_des"])}
+               "SsgfptControllerNative": ({"Lambda": "5.0"}, ["Q1", "qN1", "qN2", "ddq_des"]),
+               "ToraSensorNative": ({"sigma_ddq1": "0.5", "tau_q1": "0.01", "delay_dq2": "3", "q1": "0.2"},
+                                    ["q1_measured", "dq2_measured", "ddq1_measured"])}
 
 
 def fmu_path(built: Path, version: str, model: str) -> Path:
