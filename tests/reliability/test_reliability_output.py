@@ -60,7 +60,7 @@ def _kill_writers(folder: Path, count: int, batch: int, wanted: int, script: str
     """Kill writers until ``wanted`` kills landed inside a write (at most ``count``):
     (writers killed, kills inside a write, files that end inside a row)."""
     completed = subprocess.run([sys.executable, "-c", script, str(folder), str(batch), str(count), "12", str(wanted)],
-                               capture_output=True, text=True, timeout=120)
+                               capture_output=True, text=True, timeout=300)
     word, attempts, inside = completed.stdout.split()
     assert word == "done", completed.stderr
     torn = sum(not path.read_bytes().endswith(b"\n") for path in folder.glob("killed_*.csv"))
@@ -72,7 +72,9 @@ def test_sigkill_at_random_moments_never_leaves_a_torn_line(tmp_path):
     write: no torn line.  The control, the same kills without the page placement (one
     page as large as the file), tears lines: the kernel really stops a write at a page."""
     (tmp_path / "placed").mkdir()
-    attempts, inside, torn = _kill_writers(tmp_path / "placed", 300, 5_000, 15)
+    # At most 1500 writers: on a quiet machine about 300 are needed, under load (most
+    # kills then land between writes) several times as many; the loop stops at 15.
+    attempts, inside, torn = _kill_writers(tmp_path / "placed", 1500, 5_000, 15)
     assert torn == 0
     assert inside == 15, (attempts, inside)  # the test really exercised kills inside a write
     for path in (tmp_path / "placed").glob("killed_*.csv"):
@@ -80,7 +82,7 @@ def test_sigkill_at_random_moments_never_leaves_a_torn_line(tmp_path):
     (tmp_path / "control").mkdir()
     unplaced = KILLER.replace("flush_seconds=1e9)", "flush_seconds=1e9, page_size=1 << 62)")
     assert unplaced != KILLER
-    _, inside, torn = _kill_writers(tmp_path / "control", 300, 5_000, 5, unplaced)
+    _, inside, torn = _kill_writers(tmp_path / "control", 1500, 5_000, 5, unplaced)
     assert inside == 5 and torn > 0
 
 
@@ -135,7 +137,7 @@ def test_two_cli_runs_into_one_file_the_second_is_refused(system_file, tmp_path)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (out.exists() and out.stat().st_size > 5000):
         time.sleep(0.05)
-    second = subprocess.run([*cli, "--stop-time", "0.1"], capture_output=True, text=True, timeout=120)
+    second = subprocess.run([*cli, "--stop-time", "0.1"], capture_output=True, text=True, timeout=300)
     first.send_signal(signal.SIGINT)
     first.communicate(timeout=60)
     assert second.returncode == 2, second.stderr
