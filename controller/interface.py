@@ -2,7 +2,7 @@
 
 Both controller FMUs read this table: the pythonfmu ``SsgfptController.fmu`` (its slave
 script registers these signals; the package ships inside it) and the native
-``SsgfptControllerNative.fmu`` (fmus/native_controller.py writes its model description
+``SsgfptControllerNative.fmu`` (fmus/SsgfptControllerNative/recipe.py writes its model description
 from it and checks the C variable table against it).  The parameters are
 :class:`controller.parameters.ControllerParameters`.  Each signal is (name, FMI 2.0
 type name, description, unit, start value).

@@ -1,205 +1,98 @@
-"""Build the project's FMUs with pythonfmu, then add what pythonfmu leaves out.
+"""Every FMU of the project, and the build that ``tora-cosim build`` runs through.
 
-Each FMU is staged in a temporary folder with module names of its own
-(``<prefix>_...``), built by pythonfmu's ``FmuBuilder``, and post-processed with the
-workarounds of ``fmus/pythonfmu_compat.py`` (checked first: pythonfmu 0.7.0 exactly):
-pythonfmu's package under a private name, ``InitialUnknowns`` filled in, the loader
-shim as ``binaries/linux64/<id>.so`` in front of pythonfmu's library (exit hook
-disarmed), no Windows binary.  Units go into ``UnitDefinitions`` and each Real's
-``unit`` attribute (``fmus/units.py``).  The FMU's readme goes to ``documentation/``;
-:func:`build_all` adds every FMU's reference sets (``fmus/reference_sets.py``).
+One folder per FMU under ``fmus/``: its ``recipe.py`` (what goes in: slave script and
+modules, or C model file and the Python definitions of its interface, or the system a
+container FMU is made of), its README.md and its reference sets under
+``references/``.  The generic build toolkit (``fmus/toolkit/``) turns a recipe into an
+FMU; this module lists the FMUs, builds them in order and adds each one's reference
+sets (``extra/org.fmi-standard.fmi-ls-ref/``).
 """
 
 from __future__ import annotations
 
-import shutil
-import sys
-import tempfile
+import importlib
 import warnings
-import zipfile
-from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
+from typing import Sequence
 
-from orchestrator.tempfolders import signals_deferred
+from orchestrator.compilers import Platform
 
-from . import pythonfmu_compat as compat
-from .reference_sets import add_reference_sets
-from .units import add_units, units_of_slave_module
+from .toolkit.native_build import CompilerNotFound
+from .toolkit.reference_sets import add_reference_sets
 
-__all__ = ["FMU_FOLDER", "FmuRecipe", "RECIPES", "build_fmu", "build_all"]
+__all__ = [
+    "FMI3_FOLDER",
+    "FMU_FOLDER",
+    "NATIVE_MODELS",
+    "PYTHONFMU_MODELS",
+    "SYSTEM_MODELS",
+    "build_all",
+    "build_model",
+    "build_native_fmi3",
+    "build_system",
+    "recipe_module",
+]
 
 FMU_FOLDER = Path(__file__).resolve().parent
-CONTROLLER_PACKAGE = FMU_FOLDER.parent / "controller"
+#: The pythonfmu FMUs (FMI 2.0; Linux x86-64: their shim and pythonfmu's library are Linux libraries).
+PYTHONFMU_MODELS = ("ToraPlant", "SsgfptController", "CompromiseController", "ToraSensor")
+#: The native FMUs (C; FMI 2.0 and 3.0; a binary for each platform with a compiler).
+NATIVE_MODELS = ("ToraPlantNative", "SsgfptControllerNative", "ToraSensorNative")
+#: The system FMUs: fmpy's container around a closed loop of the FMUs above
+#: (the systems are the application's, orchestrator/tora/system.py).
+SYSTEM_MODELS = ("ToraClosedLoop", "ToraClosedLoopNative")
+#: Below the build folder: the FMI 3.0 variants of the native FMUs, with the same
+#: names, variables and value references.
+FMI3_FOLDER = "fmi3"
 
 
-@dataclass(frozen=True)
-class FmuRecipe:
-    """What goes into one FMU: its folder under fmus/, slave script, private modules."""
-
-    model_name: str
-    prefix: str
-    modules: tuple[str, ...] = ()
-    packages: dict[str, Path] = field(default_factory=dict)
-    #: pythonfmu model options; both our slaves save and restore their full state.
-    options: dict[str, bool] = field(
-        default_factory=lambda: {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
-    )
-
-    @property
-    def folder(self) -> Path:
-        return FMU_FOLDER / self.model_name
-
-    @property
-    def slave_module(self) -> Path:
-        """The module with the slave class (imported once per process)."""
-        return self.folder / f"{self.prefix}_slave.py"
-
-    @property
-    def entry_name(self) -> str:
-        """The script pythonfmu executes for every instance: one import line."""
-        return f"{self.prefix}_fmu"
+def recipe_module(model: str) -> ModuleType:
+    """``fmus/<model>/recipe.py``: its ``recipe()`` and (but for the system FMUs) ``build()``."""
+    if model not in (*PYTHONFMU_MODELS, *NATIVE_MODELS, *SYSTEM_MODELS):
+        raise KeyError(f"{model}: not an FMU of this project (fmus/build.py lists them)")
+    return importlib.import_module(f"{__package__}.{model}.recipe")
 
 
-RECIPES: dict[str, FmuRecipe] = {
-    "ToraPlant": FmuRecipe(
-        "ToraPlant",
-        "toraplant",
-        modules=("toraplant_physics.py",),
-    ),
-    "SsgfptController": FmuRecipe(
-        "SsgfptController",
-        "ssgfptcontroller",
-        packages={"ssgfptcontroller_law": CONTROLLER_PACKAGE},
-    ),
-    "CompromiseController": FmuRecipe(
-        "CompromiseController",
-        "compromisecontroller",
-        packages={"compromisecontroller_law": CONTROLLER_PACKAGE},
-    ),
-    "ToraSensor": FmuRecipe(
-        "ToraSensor",
-        "torasensor",
-        modules=("torasensor_model.py",),
-    ),
-}
+def build_model(model: str, out_dir: Path, **options) -> Path:
+    """Build one FMU (pythonfmu or native; ``options`` go to its recipe's ``build``:
+    cc, version, platforms for the native ones) with its reference sets; returns its path."""
+    return add_reference_sets(recipe_module(model).build(Path(out_dir), **options), FMU_FOLDER / model)
 
 
-def build_all(out_dir: Path, native: bool = True, platforms=None) -> dict[str, Path]:
-    """Build every FMU of the project into out_dir; returns model name -> path.
+def build_all(out_dir: Path, native: bool = True, platforms: Sequence[Platform] | None = None) -> dict[str, Path]:
+    """Build every pythonfmu FMU and (with ``native``) every native FMU for FMI 2.0
+    into out_dir; returns model name -> path.
 
-    The native FMUs (ToraPlantNative.fmu, SsgfptControllerNative.fmu,
-    ToraSensorNative.fmu: C) need a C compiler; without one they are left out with a
-    warning, since nothing else depends on them.  They get a binary for each of ``platforms``
-    (orchestrator.compilers.Platform; default the host's); the pythonfmu FMUs run on
-    Linux x86-64 only (their shim and pythonfmu's library are Linux libraries).
+    The native FMUs need a C compiler; without one they are left out with a warning,
+    since nothing else depends on them.  They get a binary for each of ``platforms``
+    (orchestrator.compilers.Platform; default the host's).
     """
-    from .native_build import CompilerNotFound, build_native_plant
-    from .native_controller import MODEL_IDENTIFIER as NATIVE_CONTROLLER
-    from .native_controller import build_native_controller
-    from .native_sensor import MODEL_IDENTIFIER as NATIVE_SENSOR
-    from .native_sensor import build_native_sensor
-
-    built = {name: build_fmu(recipe, out_dir) for name, recipe in RECIPES.items()}
+    built = {model: build_model(model, out_dir) for model in PYTHONFMU_MODELS}
     if native:
-        for name, build in (("ToraPlantNative", build_native_plant), (NATIVE_CONTROLLER, build_native_controller),
-                            (NATIVE_SENSOR, build_native_sensor)):
+        for model in NATIVE_MODELS:
             try:
-                built[name] = build(Path(out_dir), platforms=platforms)
+                built[model] = build_model(model, out_dir, platforms=platforms)
             except CompilerNotFound as error:
-                warnings.warn(f"{name}.fmu not built: {error}", stacklevel=2)
-    for name, path in built.items():
-        add_reference_sets(path, FMU_FOLDER / name)
+                warnings.warn(f"{model}.fmu not built: {error}", stacklevel=2)
     return built
 
 
-def build_fmu(recipe: FmuRecipe, out_dir: Path) -> Path:
-    """Stage, build and post-process one FMU; returns the path of the .fmu."""
-    compat.check_installed()
-    from pythonfmu import FmuBuilder  # build-time dependency only
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    modules_before = set(sys.modules)
-    path_before = list(sys.path)
-    # An FMU of ours loaded earlier in this process left its modules (same names)
-    # in sys.modules; the build must import the staged ones, and the loaded FMU keep its.
-    loaded = {name: sys.modules.pop(name) for name in list(sys.modules) if name.startswith(f"{recipe.prefix}_")}
-    try:
-        with tempfile.TemporaryDirectory(prefix=f"tora-{recipe.prefix}-") as tmp:
-            staging = Path(tmp) / "stage"
-            staging.mkdir()
-            script = staging / f"{recipe.entry_name}.py"
-            script.write_text(compat.ENTRY_SCRIPT.format(model=recipe.model_name, module=recipe.slave_module.stem))
-            shutil.copy2(recipe.slave_module, staging / recipe.slave_module.name)
-            project_files = [staging / recipe.slave_module.name]
-            for module in recipe.modules:
-                shutil.copy2(recipe.folder / module, staging / module)
-                project_files.append(staging / module)
-            runtime = staging / f"{recipe.prefix}_runtime.py"
-            shutil.copy2(FMU_FOLDER / "pythonfmu_runtime.py", runtime)
-            project_files.append(runtime)
-            for name, source in recipe.packages.items():
-                shutil.copytree(source, staging / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-                project_files.append(staging / name)
-            raw = Path(tmp) / f"{recipe.model_name}.fmu"
-            # pythonfmu imports the staged modules here (0.1-0.4 s): a stop signal waits for
-            # it, since one that lands inside that import (in the code dataclasses exec)
-            # was seen to end the process with SIGINT after its clean exit.
-            with signals_deferred():
-                FmuBuilder.build_FMU(script, dest=raw, project_files=project_files, **recipe.options)
-            # The builder imported the staged slave module: its tables give the units
-            # (and, for a feedthrough FMU, its outputs' dependencies).
-            slave_module = sys.modules[recipe.slave_module.stem]
-            units = units_of_slave_module(slave_module)
-            dependencies = getattr(slave_module, "OUTPUT_DEPENDENCIES", None)
-            target = out_dir / f"{recipe.model_name}.fmu"
-            _post_process(raw, target, recipe, units, dependencies)
-    finally:
-        # pythonfmu imports the slave script into this process and leaves its folder
-        # on sys.path; a stale module would shadow the FMU's own copy later on.
-        for name in set(sys.modules) - modules_before:
-            del sys.modules[name]
-        sys.modules.update(loaded)
-        sys.path[:] = path_before
-    return target
+def build_native_fmi3(out_dir: Path, cc: str | None = None,
+                      platforms: Sequence[Platform] | None = None) -> dict[str, Path]:
+    """Build the native FMUs for FMI 3.0 (and ``platforms``, default the host's) into
+    out_dir (e.g. out/fmi3/); returns model name -> path.  Raises
+    fmus.toolkit.native_build.CompilerNotFound without a C compiler."""
+    return {model: build_model(model, out_dir, cc=cc, version="3.0", platforms=platforms) for model in NATIVE_MODELS}
 
 
-def _post_process(raw: Path, target: Path, recipe: FmuRecipe, units: dict[str, str],
-                  dependencies: dict[str, tuple[str, ...]] | None = None) -> None:
-    partial = target.with_suffix(".fmu.part")
-    try:
-        _write_archive(raw, partial, recipe, units, dependencies)
-        partial.replace(target)
-    except BaseException:  # an interrupted build leaves no part file
-        partial.unlink(missing_ok=True)
-        raise
+def build_system(system, out_dir: Path, parameter_set: str | None = None, fmi_version: str = "2.0") -> Path:
+    """``<system.name>.fmu``: the system (an orchestrator.ssp.SystemSpec) in fmpy's
+    container, with the readme and reference sets of ``fmus/<system.name>/`` (an
+    FMI 3.0 container for FMI 3.0 components with ``fmi_version="3.0"``)."""
+    from .toolkit.system_fmu import build_system_fmu
 
-
-def _write_archive(raw: Path, partial: Path, recipe: FmuRecipe, units: dict[str, str],
-                   dependencies: dict[str, tuple[str, ...]] | None = None) -> None:
-    # Level 1: nearly the size of the default level at a fifth of the time (the
-    # reference CSVs are most of the bytes).
-    with zipfile.ZipFile(raw) as source, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as sink:
-        for item in source.infolist():
-            data = source.read(item)
-            name = compat.private_resource_name(item.filename, recipe.prefix)
-            if name == "modelDescription.xml":
-                sink.writestr(name, add_units(compat.complete_model_structure(data, dependencies), units))
-            elif name.startswith("binaries/"):
-                guid = compat.model_guid(source.read("modelDescription.xml"))
-                entries = compat.platform_binaries(name, data, recipe.model_name, guid) if name.endswith(".so") else {}
-                for entry, binary in entries.items():
-                    _write_executable(sink, entry, binary)
-            else:
-                sink.writestr(name, data)
-        readme = recipe.folder / "README.md"
-        if readme.exists():
-            sink.write(readme, "documentation/README.md")
-
-
-def _write_executable(sink: zipfile.ZipFile, name: str, data: bytes) -> None:
-    """A shared library entry with rwxr-xr-x permissions (as a compiler leaves it)."""
-    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
-    info.compress_type = zipfile.ZIP_DEFLATED
-    info.external_attr = 0o100755 << 16
-    sink.writestr(info, data)
+    folder = recipe_module(system.name).recipe().folder
+    fmu = build_system_fmu(system, out_dir, system.name, parameter_set, readme=folder / "README.md",
+                            fmi_version=fmi_version)
+    return add_reference_sets(fmu, folder)

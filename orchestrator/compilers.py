@@ -1,7 +1,7 @@
 """The one C compiler helper of the project: lookup, flags and error summary, per target platform.
 
 Everything the project compiles goes through here: the C stepping kernel
-(orchestrator/stepper.py, for the host) and the native FMUs (fmus/native_build.py,
+(orchestrator/stepper.py, for the host) and the native FMUs (fmus/toolkit/native_build.py,
 for every platform of :data:`PLATFORMS` whose compiler is on the machine).  Three
 targets, each with the FMI 2.0 and FMI 3.0 names of its binaries folder:
 

@@ -95,7 +95,7 @@ def native_host(tmp_path_factory) -> Path:
     FMI 2.0 headers (a failing compile fails the tests that need it)."""
     import subprocess
 
-    from fmus.native_build import find_compiler, fmpy_include_dir
+    from fmus.toolkit.native_build import find_compiler, fmpy_include_dir
 
     binary = tmp_path_factory.mktemp("host") / "native_host"
     source = Path(__file__).resolve().parent / "data" / "native_host.c"

@@ -34,7 +34,7 @@ TOKEN = "{5f3c1a0e-9d2b-4c6e-8f10-probe0000001}"
 
 
 def _compile(binary: Path, fmi2: bool, defines: tuple[str, ...] = ()) -> None:
-    from fmus.native_build import find_compiler, fmpy_include_dir
+    from fmus.toolkit.native_build import find_compiler, fmpy_include_dir
 
     binary.parent.mkdir(parents=True, exist_ok=True)
     command = [*find_compiler(None), "-shared", "-fPIC", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror",

@@ -1,6 +1,6 @@
 """The FMI standards' tables of where each call is allowed (FMI 2.0 sections 4.2.4 and
 3.2.3, FMI 3.0 section 4), written from the specifications: the native FMUs' glue tables
-(fmus/native/fmi*_functions.c) and the pythonfmu FMUs' behaviour are checked against them
+(fmus/toolkit/native/fmi*_functions.c) and the pythonfmu FMUs' behaviour are checked against them
 (tests/fmu/test_native_modes.py, tests/fmu/test_fmi2_modes.py)."""
 
 from __future__ import annotations

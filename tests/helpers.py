@@ -45,8 +45,8 @@ def pythonfmu_build(
 
 def plain_pythonfmu(script: Path, out: Path) -> Path:
     """A plain pythonfmu build, its exit hook disarmed: loaded in a process, the hook
-    aborts about half of all processes at exit (see fmus/pythonfmu_compat.py)."""
-    from fmus.pythonfmu_compat import disarm_exit_hook
+    aborts about half of all processes at exit (see fmus/toolkit/pythonfmu_compat.py)."""
+    from fmus.toolkit.pythonfmu_compat import disarm_exit_hook
 
     fmu = pythonfmu_build(script, out)
     patched = fmu.with_suffix(".patched")

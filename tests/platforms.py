@@ -116,7 +116,7 @@ class Runner:
 
 def build_runner(platform: str, folder: Path) -> Runner:
     """platform_host.c compiled for the platform (an executable, -Werror)."""
-    from fmus.native_build import fmpy_include_dir
+    from fmus.toolkit.native_build import fmpy_include_dir
 
     target = compilers.PLATFORMS[platform]
     folder.mkdir(parents=True, exist_ok=True)

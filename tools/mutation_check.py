@@ -158,7 +158,7 @@ MUTANTS = (
     Mutant("landing-proposal", "fmus/ToraPlant/toraplant_physics.py",
            "elif self.step_size is None or h * factor > self.step_size:", "elif self.step_size is None:",
            "a landing step's larger proposal is dropped", STEP_CONTROL_TESTS),
-    Mutant("error-norm-index-native", "fmus/native/dp45.c",
+    Mutant("error-norm-index-native", "fmus/toolkit/native/dp45.c",
            "py_max(fabs(y[i]), fabs(y_new[i]))", "py_max(fabs(y[0]), fabs(y_new[0]))",
            "the C integrator weighting every state's error by the first state's size", NATIVE_TESTS),
     Mutant("slot-wrap", "controller/schedule.py",

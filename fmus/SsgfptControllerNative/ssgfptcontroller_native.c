@@ -2,7 +2,7 @@
  * SsgfptControllerNative: SSGFPT adaptive control with rotary time-sharing (Tar,
  * Bito, Rudas 2016), the control law only: its variable table, the law, the
  * validation of its parameters and the hooks of the version-neutral model interface
- * (fmus/native/model.h); the FMI glue (fmi2_functions.c, fmi3_functions.c) makes it
+ * (fmus/toolkit/native/model.h); the FMI glue (fmi2_functions.c, fmi3_functions.c) makes it
  * an FMI 2.0 or 3.0 co-simulation FMU.  A sampled control law has no honest Model
  * Exchange form, so it offers co-simulation only.
  *
@@ -12,7 +12,7 @@
  * Python's order of evaluation, so that both controllers agree to the last bit on
  * the same libm (sin, cos, tanh, atanh, pow, floor are the functions Python's math
  * module calls).  Where Python raises (math domain error, division by zero, floor of
- * a NaN or an infinity) this file reports the same text.  fmus/native_controller.py
+ * a NaN or an infinity) this file reports the same text.  fmus/SsgfptControllerNative/recipe.py
  * checks the variable table below against the Python definitions before compiling.
  */
 
@@ -25,7 +25,7 @@
 #include "model.h"
 
 /* ---------------------------------------------------------------------------------
- * The variables, in value-reference order (python -m fmus.native_controller prints
+ * The variables, in value-reference order (python -m fmus.SsgfptControllerNative.recipe prints
  * this table from ControllerParameters and the slave's signals; the build checks it).
  * ------------------------------------------------------------------------------ */
 #define MODEL_VARIABLES(X)                 \

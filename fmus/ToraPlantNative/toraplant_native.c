@@ -1,7 +1,7 @@
 /*
  * ToraPlantNative: the exact TORA variant of eq. (4), the physics only: its variable
  * table, its equations of motion, the validation of its parameters, and the hooks of
- * the version-neutral model interface (fmus/native/model.h).  The FMI glue
+ * the version-neutral model interface (fmus/toolkit/native/model.h).  The FMI glue
  * (fmi2_functions.c, fmi3_functions.c) makes it an FMI 2.0 or 3.0 FMU, for
  * co-simulation (the generic Dormand-Prince integrator of dp45.c steps it) and for
  * Model Exchange (the host's solver integrates the six states q, dq).
@@ -9,9 +9,9 @@
  * A port of fmus/ToraPlant/toraplant_physics.py (ToraDynamics.accelerations and
  * .stage_accelerations) and of the behaviour of fmus/ToraPlant/toraplant_slave.py,
  * operation for operation, so that both plants agree to the last bit on the same
- * libm.  fmus/native_build.py generates the model descriptions from the Python
+ * libm.  fmus/toolkit/native_build.py generates the model descriptions from the Python
  * definitions, checks the variable table below against them and compiles this file
- * with fmus/native/ (-O2 -ffp-contract=off, no -ffast-math: every expression is
+ * with fmus/toolkit/native/ (-O2 -ffp-contract=off, no -ffast-math: every expression is
  * evaluated exactly as Python evaluates it).
  */
 
@@ -27,7 +27,7 @@
 
 /* ---------------------------------------------------------------------------------
  * The variables, in value-reference order, with their start values and kind.
- * native_build.py checks this table against toraplant_physics (PlantParameters,
+ * recipe.py checks this table against toraplant_physics (PlantParameters,
  * INPUT_SIGNALS, OUTPUT_SIGNALS): names, order, start values, kinds.
  * ------------------------------------------------------------------------------ */
 #define MODEL_VARIABLES(X)    \

@@ -2,7 +2,7 @@
  * ToraSensorNative: the TORA sensor (delay, bias, seeded Gaussian noise, quantization,
  * first-order low-pass per channel), its variable table, the validation of its
  * parameters and the hooks of the version-neutral model interface
- * (fmus/native/model.h); the FMI glue (fmi2_functions.c, fmi3_functions.c) makes it
+ * (fmus/toolkit/native/model.h); the FMI glue (fmi2_functions.c, fmi3_functions.c) makes it
  * an FMI 2.0 or 3.0 co-simulation FMU with direct feedthrough (the evaluate hook:
  * outputs are computed when read, from the inputs set at the communication point;
  * doStep commits the point from its last evaluation, as Sensor.advance does).
@@ -10,7 +10,7 @@
  * A port of fmus/ToraSensor/torasensor_model.py (Sensor, the generator, the
  * problems of SensorParameters) and of the behaviour of torasensor_slave.py,
  * operation for operation, so that both sensors agree to the last bit on the same
- * libm (log, cos, sqrt, exp), with -ffp-contract=off.  fmus/native_sensor.py checks
+ * libm (log, cos, sqrt, exp), with -ffp-contract=off.  fmus/ToraSensorNative/recipe.py checks
  * the variable table below against the Python definitions before compiling.
  */
 
@@ -23,7 +23,7 @@
 #include "model.h"
 
 /* ---------------------------------------------------------------------------------
- * The variables, in value-reference order (python -m fmus.native_sensor prints this
+ * The variables, in value-reference order (python -m fmus.ToraSensorNative.recipe prints this
  * table from SensorParameters and the signal tables; the build checks it).
  * ------------------------------------------------------------------------------ */
 #define MODEL_VARIABLES(X)          \

@@ -372,7 +372,7 @@ def _main(argv: Sequence[str] | None) -> int:
         return _report(debug, EXIT_USAGE, f"error: {error}")
     if not getattr(args, "resumes_collection", False):  # the sweep resumes it before its cluster starts
         startup_gc.resume()
-    # The CLI shows the FMUs' messages through the FMI log itself (see fmus/pythonfmu_runtime.py).
+    # The CLI shows the FMUs' messages through the FMI log itself (see fmus/toolkit/pythonfmu_runtime.py).
     os.environ.setdefault("TORA_COSIM_FMU_STDERR", "0")
     logging.basicConfig(
         level=logging.DEBUG if args.debug else logging.WARNING,
@@ -412,7 +412,7 @@ def _failed(args, error: Exception) -> int:
 def _build_error() -> type[Exception]:
     """fmus' build error, imported only when a command failed (the module costs every
     command's start 30 ms)."""
-    from fmus.pythonfmu_compat import FmuBuildError
+    from fmus.toolkit.pythonfmu_compat import FmuBuildError
 
     return FmuBuildError
 

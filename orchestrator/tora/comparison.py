@@ -135,9 +135,9 @@ def compromise_fmu(system_dir: Path) -> Path:
     """system_dir/CompromiseController.fmu, built there first if it is missing."""
     path = system_dir / f"{COMPROMISE_MODEL}.fmu"
     if not path.exists():
-        from fmus.build import RECIPES, build_fmu
+        from fmus.build import build_model
 
-        build_fmu(RECIPES[COMPROMISE_MODEL], system_dir)
+        build_model(COMPROMISE_MODEL, system_dir)
     return path
 
 

@@ -19,7 +19,7 @@ import shutil
 import zipfile
 from pathlib import Path
 
-from fmus.reference_sets import REFERENCE_LAYER
+from fmus.toolkit.reference_sets import REFERENCE_LAYER
 
 from .. import __version__
 from ..protocol import MasterError

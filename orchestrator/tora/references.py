@@ -2,7 +2,7 @@
 
 Nothing calls the writer implicitly: ``tora-cosim references`` (in a source checkout)
 is the one way the sets change.  Per FMU, scenario and mode (the layout of
-:mod:`fmus.reference_sets`)::
+:mod:`fmus.toolkit.reference_sets`)::
 
     fmus/<Model>/references/<scenario>/<mode>/<Model>_in.csv    inputs the FMU saw (if it has inputs)
                                               <Model>_ref.csv   its outputs (REFERENCE_MODELS columns)
@@ -34,7 +34,7 @@ from fmpy import simulate_fmu
 from fmpy.util import read_csv
 
 from fmus.build import FMU_FOLDER
-from fmus.reference_sets import REFERENCES_FOLDER
+from fmus.toolkit.reference_sets import REFERENCES_FOLDER
 
 from ..fmu3_slave import exchange_type
 from ..fmu_slave import parse_value, read_fmu_description
@@ -380,7 +380,7 @@ def model_exchange_commands(model: str, folder: str, fmu: str) -> str:
     """The two commands (hold the input, then run as Model Exchange) of the set's readme."""
     held = "held.csv"
     start = " ".join(f"{name} {value}" for name, value in OPEN_LOOP_START.items())
-    return (f"python -m fmus.native_variants hold {folder}{model}_in.csv {held}\n"
+    return (f"python -m fmus.toolkit.model_exchange hold {folder}{model}_in.csv {held}\n"
             f"fmpy simulate {fmu} --interface-type ModelExchange --solver CVode --relative-tolerance "
             f"{MODEL_EXCHANGE_RTOL!r} --input-file {held} --stop-time {CROSS_CHECK_STOP_TIME!r} "
             f"--output-interval {DEFAULT_STEP_SIZE!r} --start-values {start} --output-file {model}_me.csv")

@@ -54,7 +54,7 @@ def build_default_system(out_dir: Path = DEFAULT_BUILD_DIR, native: bool = True,
 
     With ``native`` also the native FMUs and, where both were built (a C compiler is
     present), ToraClosedLoopNative.ssp: the same system of the native FMUs, and their
-    FMI 3.0 variants in ``fmi3/`` (fmus/native_variants.py).  The native FMUs get a
+    FMI 3.0 variants in ``fmi3/`` (fmus/build.py).  The native FMUs get a
     binary for each of ``platforms`` (default: every platform of
     orchestrator/compilers.py whose compiler is on the machine).
 
@@ -102,9 +102,7 @@ def _build_lock(out_dir: Path) -> Iterator[None]:
 
 
 def _build_into(stage: Path, native: bool, platforms) -> None:
-    from fmus.build import build_all
-    from fmus.closed_loop import build_system_fmu
-    from fmus.native_variants import FMI3_FOLDER, build_native_fmi3
+    from fmus.build import FMI3_FOLDER, build_all, build_native_fmi3, build_system
 
     from ..compilers import select_platforms
 
@@ -116,7 +114,7 @@ def _build_into(stage: Path, native: bool, platforms) -> None:
         fmi3 = build_native_fmi3(stage / FMI3_FOLDER, platforms=platforms)
         system = closed_loop_system("ToraClosedLoopNative", fmi3, NATIVE_INSTANCE_OF_MODEL)
         write_ssp(stage / FMI3_FOLDER / NATIVE_SYSTEM_FILE, system)
-        build_system_fmu(system, stage / FMI3_FOLDER, JACOBI_PARAMETER_SET, fmi_version="3.0")
+        build_system(system, stage / FMI3_FOLDER, JACOBI_PARAMETER_SET, fmi_version="3.0")
     write_closed_loop(stage / SYSTEM_FILE, "ToraClosedLoop", fmus, INSTANCE_OF_MODEL)
     from .sensed import write_sensed_systems
 
@@ -130,7 +128,7 @@ def _move_into_place(stage: Path, out_dir: Path, native: bool) -> None:
     earlier build."""
     import os
 
-    from fmus.native_variants import FMI3_FOLDER
+    from fmus.build import FMI3_FOLDER
 
     with signals_deferred():
         products = sorted(stage.iterdir())
@@ -151,13 +149,13 @@ def _move_into_place(stage: Path, out_dir: Path, native: bool) -> None:
 def write_closed_loop(path: Path, name: str, fmus: dict[str, Path], instance_of_model: dict[str, str]) -> Path:
     """Write the closed loop of these FMUs (model name -> file; model -> instance, in
     stepping order) with the default experiment and the Jacobi parameter set, and
-    the same system as one FMU beside it (``fmus/closed_loop.py``)."""
-    from fmus.closed_loop import build_system_fmu
+    the same system as one FMU beside it (``fmus/toolkit/system_fmu.py``)."""
+    from fmus.build import build_system
 
     system = closed_loop_system(name, fmus, instance_of_model)
     ssp = write_ssp(path, system)
     # The same system as one FMU (<name>.fmu); the container steps Jacobi-like.
-    build_system_fmu(system, path.parent, JACOBI_PARAMETER_SET)
+    build_system(system, path.parent, JACOBI_PARAMETER_SET)
     return ssp
 
 
@@ -290,7 +288,7 @@ def build_products(out_dir: Path = DEFAULT_BUILD_DIR, platforms=None) -> list[Pa
     FMUs for ``platforms``, default every platform whose compiler is here)."""
     ssp = build_default_system(Path(out_dir), platforms=platforms)
     native = Path(out_dir) / NATIVE_SYSTEM_FILE
-    from fmus.native_variants import FMI3_FOLDER
+    from fmus.build import FMI3_FOLDER
 
     fmi3 = sorted((Path(out_dir) / FMI3_FOLDER).glob("*.fmu")) + sorted((Path(out_dir) / FMI3_FOLDER).glob("*.ssp"))
     from .sensed import NATIVE_SENSED_SYSTEM_FILE, SENSED_SYSTEM_FILE

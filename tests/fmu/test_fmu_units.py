@@ -11,10 +11,10 @@ import pytest
 from fmpy import read_model_description
 
 from controller.parameters import ControllerParameters
-from fmus.units import UnitError, add_units, unit_definitions
+from fmus.toolkit.units import UnitError, add_units, unit_definitions
 from tests.plant import PlantParameters, physics
 
-#: Units written out here from the Python tables (not through fmus/units.py).
+#: Units written out here from the Python tables (not through fmus/toolkit/units.py).
 EXPECTED = {
     "ToraPlant": {
         **{f.name: f.metadata["unit"] for f in dataclasses.fields(PlantParameters)},

@@ -1,4 +1,4 @@
-"""SsgfptControllerNative.fmu (fmus/native_controller.py, fmus/SsgfptControllerNative/):
+"""SsgfptControllerNative.fmu (fmus/SsgfptControllerNative/: recipe.py and the C model):
 the SSGFPT controller in C, with the interface and, bit for bit, the numbers of the
 pythonfmu SsgfptController.fmu."""
 
@@ -19,7 +19,9 @@ from fmpy.validation import validate_fmu
 
 from controller.parameters import ControllerParameters
 from controller.ssgfpt import Ssgfpt
-from fmus import native_build, native_controller
+from fmus.SsgfptControllerNative import recipe as native_controller
+from fmus.toolkit import native_build
+from fmus.ToraPlantNative import recipe as native_plant
 from orchestrator import api
 from orchestrator.ssp import load_ssp
 from tests.controller_cases import THREE_FIXED_POINTS
@@ -75,7 +77,7 @@ def test_same_interface_as_the_python_controller(built):
 
 
 def test_both_c_files_compile_without_warnings(tmp_path):
-    for fmu in (native_build.PLANT, native_controller.controller_fmu()):
+    for fmu in (native_plant.recipe(), native_controller.recipe()):
         command = native_build.compile_command(fmu, tmp_path / "t.so", "")
         command = [command[0], "-pedantic", "-Werror", *command[1:]]
         result = subprocess.run(command, capture_output=True, text=True)

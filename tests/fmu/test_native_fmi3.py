@@ -1,4 +1,4 @@
-"""The FMI 3.0 variants of the native FMUs (fmus/native/fmi3_functions.c over the same
+"""The FMI 3.0 variants of the native FMUs (fmus/toolkit/native/fmi3_functions.c over the same
 model core; out/fmi3/): valid against the FMI 3.0 schema, the instantiation token
 checked, the same numbers as the FMI 2.0 FMUs to the last bit (each reference set
 reproduced exactly; plant runs at steps where the integrator rejects substeps), FMU
@@ -16,10 +16,11 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.util import read_csv
 from fmpy.validation import validate_fmu
 
-from fmus.native_build import FMU_FOLDER, build_native_plant, load_physics
-from fmus.native_controller import build_native_controller
-from fmus.native_sensor import build_native_sensor
-from fmus.native_variants import build_native_fmi3
+from fmus.build import FMU_FOLDER, build_native_fmi3
+from fmus.SsgfptControllerNative.recipe import build as build_native_controller
+from fmus.ToraPlantNative.recipe import build as build_native_plant
+from fmus.ToraPlantNative.recipe import load_physics
+from fmus.ToraSensorNative.recipe import build as build_native_sensor
 from tests.helpers import c_compiler
 
 # They build native FMUs: the integration tier (see tests/conftest.py).

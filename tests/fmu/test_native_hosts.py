@@ -54,7 +54,7 @@ def test_without_libpython_instantiate_returns_null_after_one_clear_message(buil
 def test_the_recorded_libpython_is_the_building_interpreters(built, host, tmp_path):
     """With the variable unset the shim loads the path the build recorded; naming it
     explicitly gives the same run."""
-    from fmus.pythonfmu_compat import libpython_path
+    from fmus.toolkit.pythonfmu_compat import libpython_path
 
     recorded = libpython_path()
     assert recorded and Path(recorded).is_file()
@@ -101,7 +101,7 @@ def test_pythonfmus_own_library_crashes_on_a_resource_uri_with_an_escape(built, 
     """With libpython preloaded (the old recipe) it loads, but a '%23' in the URI makes
     a folder that does not exist, and the host dies of a signal; through the shim
     the same URI works (test_the_resource_location_may_take_any_file_uri_form_and_escapes)."""
-    from fmus.pythonfmu_compat import libpython_path
+    from fmus.toolkit.pythonfmu_compat import libpython_path
 
     folder = tmp_path / "a folder #1"
     library, guid, resources, _ = unpacked(built / "ToraPlant.fmu", folder)

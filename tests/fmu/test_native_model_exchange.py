@@ -22,8 +22,9 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.util import read_csv
 
-from fmus.native_build import FMU_FOLDER, build_native_plant
-from fmus.native_variants import hold_inputs
+from fmus.build import FMU_FOLDER
+from fmus.toolkit.model_exchange import hold_inputs
+from fmus.ToraPlantNative.recipe import build as build_native_plant
 from orchestrator.tora.references import OPEN_LOOP_MODE, OPEN_LOOP_SCENARIO
 from tests.fmpy_cli import run_program
 from tests.helpers import c_compiler

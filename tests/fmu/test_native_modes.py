@@ -6,7 +6,7 @@ without a log line, a forbidden one returns an error with exactly one log line a
 never crashes.  fmi2Reset and fmi3Reset restore every start value.
 
 STANDARD and STANDARD3 (tests/fmi_standard.py) are the standards' tables, written from the specifications; the glue's
-own table (FMI2_CALLS, FMI3_CALLS in fmus/native/fmi*_functions.c) must equal it."""
+own table (FMI2_CALLS, FMI3_CALLS in fmus/toolkit/native/fmi*_functions.c) must equal it."""
 
 from __future__ import annotations
 
@@ -20,9 +20,10 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
-from fmus.native_build import COMMON_FOLDER, build_native_plant, find_compiler, fmpy_include_dir
-from fmus.native_controller import build_native_controller
-from fmus.native_sensor import build_native_sensor
+from fmus.SsgfptControllerNative.recipe import build as build_native_controller
+from fmus.toolkit.native_build import COMMON_FOLDER, find_compiler, fmpy_include_dir
+from fmus.ToraPlantNative.recipe import build as build_native_plant
+from fmus.ToraSensorNative.recipe import build as build_native_sensor
 from tests.fmi_standard import STANDARD, STANDARD3
 from tests.helpers import c_compiler
 from tests.paths import DATA
@@ -215,7 +216,7 @@ def _typed_start(variable) -> object:
 
 
 def test_the_log_categories_of_the_binary_are_those_of_the_model_descriptions():
-    from fmus.model_structure import LOG_CATEGORIES
+    from fmus.toolkit.model_structure import LOG_CATEGORIES
 
     source = (COMMON_FOLDER / "instance.c").read_text()
     block = re.search(r"LOG_CATEGORIES\[\] = \{([^}]*)\}", source).group(1)

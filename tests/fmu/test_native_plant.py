@@ -1,4 +1,4 @@
-"""ToraPlantNative.fmu (fmus/native_build.py, fmus/ToraPlantNative/toraplant_native.c):
+"""ToraPlantNative.fmu (fmus/ToraPlantNative/: recipe.py and toraplant_native.c):
 the exact plant in C, with the interface and the numbers of the pythonfmu ToraPlant.fmu."""
 
 from __future__ import annotations
@@ -18,8 +18,10 @@ from fmpy.fmi2 import (
 )
 from fmpy.validation import validate_fmu
 
-from fmus import native_build
-from fmus.native_build import CompilerNotFound, NativeBuildError, build_native_plant
+from fmus.toolkit import native_build
+from fmus.toolkit.native_build import CompilerNotFound, NativeBuildError
+from fmus.ToraPlantNative import recipe as native_plant
+from fmus.ToraPlantNative.recipe import build as build_native_plant
 from orchestrator import api
 from orchestrator.tora import system as tora
 from tests.helpers import c_compiler
@@ -97,7 +99,7 @@ def test_the_c_file_compiles_without_warnings(tmp_path):
         [
             "cc", "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC", "-O2",
             f"-I{native_build.fmpy_include_dir()}", f"-I{native_build.COMMON_FOLDER}", "-o", str(tmp_path / "t.so"),
-            *(str(path) for path in native_build.PLANT.sources if path.suffix == ".c"), "-lm",
+            *(str(path) for path in native_plant.recipe().sources if path.suffix == ".c"), "-lm",
         ],
         capture_output=True,
         text=True,
@@ -115,8 +117,8 @@ def test_a_missing_compiler_is_a_one_line_error(tmp_path):
 
 
 def test_a_stale_c_variable_table_stops_the_build():
-    variables = native_build.model_variables()
-    source = native_build.SOURCE.read_text()
+    variables = native_plant.model_variables()
+    source = native_plant.SOURCE.read_text()
     native_build.check_variable_table(variables, source)
     with pytest.raises(NativeBuildError, match="g = 9.80665"):
         native_build.check_variable_table(variables, source.replace("X(g, 9.81, FIXED)", "X(g, 9.80665, FIXED)"))

@@ -23,9 +23,7 @@ from fmpy.fmi2 import (
 from fmpy.fmi3 import FMU3Slave
 from fmpy.util import read_csv
 
-from fmus.native_build import FMU_FOLDER, build_native_plant
-from fmus.native_controller import build_native_controller
-from fmus.native_sensor import build_native_sensor
+from fmus.build import FMU_FOLDER, NATIVE_MODELS, recipe_module
 from orchestrator.tora.references import (
     OPEN_LOOP_MODE,
     OPEN_LOOP_MODELS,
@@ -37,8 +35,7 @@ from tests.helpers import c_compiler
 
 pytestmark = [pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs"),
               pytest.mark.integration, pytest.mark.fmu_build]
-BUILDERS = {"ToraPlantNative": build_native_plant, "SsgfptControllerNative": build_native_controller,
-            "ToraSensorNative": build_native_sensor}
+BUILDERS = {model: recipe_module(model).build for model in NATIVE_MODELS}
 #: The sensor's sets are made with every stage on (orchestrator/tora/references.py).
 SENSOR_START = {name: int(value) if value.isdigit() else float(value) for name, value in SENSOR_PARAMETERS}
 CASES = [(version, model) for version in ("2.0", "3.0") for model in BUILDERS]

@@ -67,7 +67,7 @@ def typed(fmu: Path, name: str, value: str | None = None) -> str:
 
 
 def reference_folders(model: str) -> list[Path]:
-    from fmus.native_build import FMU_FOLDER
+    from fmus.build import FMU_FOLDER
 
     return sorted(p.parent for p in (FMU_FOLDER / model / "references").rglob(f"{model}_ref.csv"))
 

@@ -1,4 +1,4 @@
-"""fmus/pythonfmu_compat.py: each workaround is applied to the built FMUs, a pythonfmu
+"""fmus/toolkit/pythonfmu_compat.py: each workaround is applied to the built FMUs, a pythonfmu
 other than 0.7.0 is refused in one line, and where it shows deterministically the
 unpatched behaviour is what the docstrings say."""
 
@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 from fmpy.validation import validate_fmu
 
-from fmus import pythonfmu_compat as compat
-from fmus.build import RECIPES
+from fmus.build import recipe_module
+from fmus.toolkit import pythonfmu_compat as compat
 from tests.helpers import pythonfmu_build
 from tests.paths import DATA, ROOT
 
@@ -63,7 +63,7 @@ def test_the_fmu_carries_the_shim_and_pythonfmus_library_with_the_exit_hook_disa
 
 @pytest.mark.parametrize("model", MODELS)
 def test_pythonfmu_is_inside_under_a_private_name_and_the_entry_script_balances_references(built, model):
-    recipe = RECIPES[model]
+    recipe = recipe_module(model).recipe()
     entries = archive_entries(built / f"{model}.fmu")
     assert f"resources/{recipe.prefix}_pythonfmu/__init__.py" in entries
     assert not any(name.startswith("resources/pythonfmu/") for name in entries)

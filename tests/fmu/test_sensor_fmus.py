@@ -17,8 +17,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error
 from fmpy.validation import validate_fmu
 
-from fmus.build import RECIPES, build_fmu
-from fmus.native_sensor import build_native_sensor
+from fmus.build import build_model
 from tests.helpers import c_compiler
 from tests.sensor_model import NAMES, Sensor, SensorParameters
 
@@ -36,7 +35,7 @@ NOISY = dict(seed=7, sigma_q1=1e-3, sigma_dq2=0.01, sigma_ddq1=0.5, sigma_ddq3=0
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("sensor")
-    return {PYTHON: build_fmu(RECIPES[PYTHON], out), NATIVE: build_native_sensor(out)}
+    return {PYTHON: build_model(PYTHON, out), NATIVE: build_model(NATIVE, out)}
 
 
 @pytest.fixture(scope="module")

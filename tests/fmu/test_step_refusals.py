@@ -1,7 +1,7 @@
 """A communication step whose time or size is not finite, or whose size is negative, is
 refused by every FMU of the build, FMI 2.0 and 3.0, pythonfmu and native alike: an error
 status and one log line that names the step (the loader shim checks it for the pythonfmu
-FMUs, fmus/native/instance.c for the native ones)."""
+FMUs, fmus/toolkit/native/instance.c for the native ones)."""
 
 from __future__ import annotations
 

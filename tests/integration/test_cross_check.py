@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from fmus.build import FMU_FOLDER
-from fmus.reference_sets import REFERENCE_LAYER, reference_files
+from fmus.toolkit.reference_sets import REFERENCE_LAYER, reference_files
 from orchestrator.tora.cli import main
 from orchestrator.tora.constants import MODES
 from orchestrator.tora.references import (

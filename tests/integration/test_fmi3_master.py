@@ -370,7 +370,7 @@ def test_a_binary_without_the_other_interfaces_functions_loads_and_one_without_d
     # a library with none of the FMI functions: fmi3DoStep and the others it needs are missing
     from fmpy import platform_tuple, sharedLibraryExtension
 
-    from fmus.native_build import find_compiler
+    from fmus.toolkit.native_build import find_compiler
     from tests.fmi3_fmus import _zip, fmi3_description
 
     binary = tmp_path / f"empty{sharedLibraryExtension}"

@@ -88,9 +88,9 @@ def test_rows_and_csv_are_bit_identical(system_file, tmp_path, monkeypatch, used
 
 @pytest.fixture(scope="module")
 def native_plant(tmp_path_factory):
-    from fmus.native_build import build_native_plant
+    from fmus.ToraPlantNative.recipe import build
 
-    return build_native_plant(tmp_path_factory.mktemp("native"))
+    return build(tmp_path_factory.mktemp("native"))
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from fmus.build import FMU_FOLDER
-from fmus.reference_sets import REFERENCE_LAYER, REFERENCES_FOLDER, reference_files
+from fmus.toolkit.reference_sets import REFERENCE_LAYER, REFERENCES_FOLDER, reference_files
 
 CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
 

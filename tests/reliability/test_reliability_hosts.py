@@ -3,7 +3,7 @@
 pythonfmu 0.7.0 reads a resource location by stripping "file://" and replacing every
 "%20" by a space, and passes its log text as the logger's printf format (with the
 "Fatal py exception" messages under a NULL category).  The loader shim works round
-both (fmus/pythonfmu_shim/shim.c); each test here crashed a host before it did."""
+both (fmus/toolkit/pythonfmu_shim/shim.c); each test here crashed a host before it did."""
 
 from __future__ import annotations
 

@@ -8,7 +8,7 @@ import pytest
 
 
 def test_the_workaround_fails_loudly_when_the_writer_is_fixed(tmp_path):
-    from fmus.closed_loop import ContainerDefectChanged, _container_library, map_fmi2_type_names
+    from fmus.toolkit.system_fmu import ContainerDefectChanged, _container_library, map_fmi2_type_names
 
     config = tmp_path / "container.json"
     config.write_text(json.dumps({"variables": [{"variableType": "Float64"}],

@@ -119,6 +119,44 @@ def test_the_core_never_imports_the_application(graph):
     assert not any(offending.values()), offending
 
 
+#: The build toolkit: generic, below every model folder (docs/development.md, "The layers").
+TOOLKIT_PACKAGE = "fmus.toolkit"
+#: What the toolkit must not import: the models' own code and everything above them.
+NOT_BELOW_THE_TOOLKIT = ("controller", "fmus.build", "orchestrator.tora", "orchestrator.api")
+
+
+def _model_folder_modules(modules) -> set[str]:
+    """The modules of fmus/<Model>/ (recipes, slave scripts, models)."""
+    return {m for m in modules if m.startswith("fmus.") and m.split(".")[1][:1].isupper()}
+
+
+def _names_under(modules, prefixes) -> set[str]:
+    return {m for m in modules if any(m == p or m.startswith(p + ".") for p in prefixes)}
+
+
+def test_the_toolkit_imports_no_model_and_nothing_above_it(graph):
+    toolkit = _names_under(graph, (TOOLKIT_PACKAGE,))
+    assert {"fmus.toolkit.native_build", "fmus.toolkit.pythonfmu_build", "fmus.toolkit.system_fmu"} <= toolkit
+    above = _model_folder_modules(graph) | _names_under(graph, NOT_BELOW_THE_TOOLKIT)
+    offending = {module: sorted(graph[module] & above) for module in toolkit}
+    assert not any(offending.values()), offending
+
+
+def test_a_model_folder_never_imports_the_application(graph):
+    models = _model_folder_modules(graph)
+    assert {"fmus.ToraPlant.recipe", "fmus.ToraPlantNative.recipe", "fmus.ToraClosedLoop.recipe"} <= models
+    application = _names_under(graph, ("fmus.build", "orchestrator.tora", "orchestrator.api"))
+    offending = {module: sorted(graph[module] & application) for module in models}
+    assert not any(offending.values()), offending
+
+
+def test_the_toolkit_rule_finds_a_toolkit_module_that_imports_a_model(graph):
+    planted = {**graph, "fmus.toolkit.planted": {"fmus.ToraPlant.recipe"}}
+    toolkit = _names_under(planted, (TOOLKIT_PACKAGE,))
+    above = _model_folder_modules(planted) | _names_under(planted, NOT_BELOW_THE_TOOLKIT)
+    assert {m for m in toolkit if planted[m] & above} == {"fmus.toolkit.planted"}
+
+
 def test_a_facade_is_told_from_a_module_that_does_work(tmp_path):
     facade, worker = tmp_path / "facade.py", tmp_path / "worker.py"
     facade.write_text('"""Doc."""\nfrom .tora.api import simulate\n__all__ = ["simulate"]\n')
@@ -184,11 +222,11 @@ def test_a_file_over_the_limit_is_found(tmp_path):
 
 
 # -- C -------------------------------------------------------------------------------------
-#: The layers of the native FMUs' C code, lowest first (fmus/native/model.h): a file
+#: The layers of the native FMUs' C code, lowest first (fmus/toolkit/native/model.h): a file
 #: includes only headers of layers below its own (and its own header); only the glue
 #: of an FMI version includes that version's headers.
 C_LAYER_OF_HEADER = {"python_parity.h": 0, "dp45.h": 1, "model_guid.h": 1, "model.h": 2}
-#: The sources of fmus/native/ below the glue, by the header they implement.
+#: The sources of fmus/toolkit/native/ below the glue, by the header they implement.
 C_HEADER_OF_SOURCE = {"python_parity.c": "python_parity.h", "dp45.c": "dp45.h", "instance.c": "model.h"}
 GLUE = re.compile(r"fmi\d_functions\.c$")
 

@@ -1,4 +1,4 @@
-"""The one ModelStructure / LogCategories writer (fmus/model_structure.py) that the
+"""The one ModelStructure / LogCategories writer (fmus/toolkit/model_structure.py) that the
 native and the pythonfmu builders share: its InitialUnknowns rule, and the optional
 ``dependencies`` an output may declare (FMI 2.0 indices, FMI 3.0 value references),
 valid against both schemas."""
@@ -12,8 +12,8 @@ from xml.etree import ElementTree
 import pytest
 from fmpy import read_model_description
 
-from fmus import native_description, pythonfmu_compat
-from fmus.model_structure import LOG_CATEGORIES, StructureError, write_model_structure
+from fmus.toolkit import native_description, pythonfmu_compat
+from fmus.toolkit.model_structure import LOG_CATEGORIES, StructureError, write_model_structure
 
 
 def _variable(name: str, causality: str, variability: str | None = None, start: float | None = None, **extra):

@@ -6,8 +6,9 @@ from __future__ import annotations
 import pytest
 
 from controller.ssgfpt import Ssgfpt
-from fmus import native_build, native_controller
-from fmus.native_build import NativeBuildError
+from fmus.SsgfptControllerNative import recipe as native_controller
+from fmus.toolkit import native_build
+from fmus.toolkit.native_build import NativeBuildError
 from tests.controller_cases import THREE_FIXED_POINTS
 
 

@@ -261,8 +261,8 @@ def test_boundaries_are_accepted():
 def test_the_native_model_descriptions_declare_each_outputs_own_input(version):
     from xml.etree import ElementTree
 
-    from fmus import native_description
-    from fmus.native_sensor import sensor_fmu
+    from fmus.toolkit import native_description
+    from fmus.ToraSensorNative.recipe import recipe as sensor_fmu
 
     fmu = sensor_fmu()
     variables = fmu.variables()

@@ -1,11 +1,11 @@
-"""FMI 2.0 units (fmus/units.py): each unit's base exponents are what its name spells.
+"""FMI 2.0 units (fmus/toolkit/units.py): each unit's base exponents are what its name spells.
 In the built FMUs: tests/fmu/test_fmu_units.py."""
 
 from __future__ import annotations
 
 import pytest
 
-from fmus.units import BASE_UNITS
+from fmus.toolkit.units import BASE_UNITS
 
 
 def spelled_exponents(name: str) -> dict[str, int]:

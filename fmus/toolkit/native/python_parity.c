@@ -78,7 +78,7 @@ double py_round(double x) {
 }
 
 /* ---------------------------------------------------------------------------------
- * Communication points as t0 + k h: CommunicationGrid of fmus/pythonfmu_runtime.py.  A step
+ * Communication points as t0 + k h: CommunicationGrid of fmus/toolkit/pythonfmu_runtime.py.  A step
  * within 1e-12 of a 12-digit decimal is taken as that decimal (h0, from the first
  * step), a step within 1e-9 of h0 as h0, a time within 1e-9 s of t0 + k h0 as that
  * grid point; anything else is used as given.

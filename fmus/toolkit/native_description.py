@@ -3,7 +3,7 @@
 One writer for both versions and both interfaces: the variables (dicts of name,
 type, causality, variability, description, unit, start, in value-reference order)
 and, for a model with continuous states, which variable is the derivative of which.
-The ModelStructure and the LogCategories come from :mod:`fmus.model_structure`, the
+The ModelStructure and the LogCategories come from :mod:`fmus.toolkit.model_structure`, the
 one writer the pythonfmu FMUs use too (an output variable may declare its
 ``dependencies``, see there).
 """
@@ -19,7 +19,7 @@ from .units import add_units, unit_definitions
 
 
 class NativeFmu(Protocol):
-    """What the writer needs of an FMU (fmus.native_build.NativeFmu)."""
+    """What the writer needs of an FMU (fmus.toolkit.native_build.NativeFmu)."""
 
     model_identifier: str
     description: str
@@ -31,9 +31,9 @@ class NativeFmu(Protocol):
 __all__ = ["AUTHOR", "LOG_CATEGORIES", "TIME_NAME", "build_description", "model_description", "structure"]
 
 AUTHOR = "tora-cosim"
-GENERATION_TOOL = "tora-cosim fmus/native_build.py"
+GENERATION_TOOL = "tora-cosim fmus/toolkit/native_build.py"
 #: FMI 3.0 wants one independent variable; its value reference follows the model's
-#: (fmus/native/fmi3_functions.c answers it with the current time).
+#: (fmus/toolkit/native/fmi3_functions.c answers it with the current time).
 TIME_NAME = "time"
 _FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 

@@ -6,7 +6,7 @@
  * call: a forbidden call returns fmi3Error with one log line and leaves the mode as it
  * was.  Features not offered (clocks, configuration, scheduled execution, adjoints,
  * dependencies) are allowed in no mode.  Value references are those of FMI 2.0; the
- * independent variable `time` has the next one (see fmus/native_description.py).
+ * independent variable `time` has the next one (see fmus/toolkit/native_description.py).
  */
 
 #include <stdio.h>

@@ -1,4 +1,5 @@
-"""Build SsgfptControllerNative.fmu: the SSGFPT controller in C, with no Python inside.
+"""SsgfptControllerNative.fmu: the SSGFPT controller in C (ssgfptcontroller_native.c),
+with no Python inside, FMI 2.0 and 3.0.
 
 Its interface is that of the pythonfmu-built SsgfptController.fmu, taken from the
 same declarations, never written twice by hand: the parameters from
@@ -6,26 +7,24 @@ same declarations, never written twice by hand: the parameters from
 signals, ``x_star``, the description and the DefaultExperiment from
 ``controller/interface.py``, the table the pythonfmu slave script registers too.  The
 C file's MODEL_VARIABLES table is checked against these definitions before compiling
-(``python -m fmus.native_controller`` prints the table as it must read).
+(``python -m fmus.SsgfptControllerNative.recipe`` prints the table as it must read).
 """
 
 from __future__ import annotations
 
 import functools
 import sys
-from dataclasses import fields
 from pathlib import Path
 from typing import Sequence
 
+from fmus.toolkit.native_build import NativeFmu, build_native, describe, parameter_variables, render_variable_table
 from orchestrator.compilers import Platform
 
-from .native_build import FMU_FOLDER, NativeBuildError, NativeFmu, build_native, describe, render_variable_table
+__all__ = ["MODEL_IDENTIFIER", "SOURCE", "build", "model_variables", "recipe"]
 
-__all__ = ["MODEL_IDENTIFIER", "SOURCE", "build_native_controller", "controller_fmu", "model_variables"]
-
-MODEL_IDENTIFIER = "SsgfptControllerNative"
-SOURCE = FMU_FOLDER / MODEL_IDENTIFIER / "ssgfptcontroller_native.c"
-_TYPES = {"float": "Real", "int": "Integer", "bool": "Boolean"}
+FOLDER = Path(__file__).resolve().parent
+MODEL_IDENTIFIER = FOLDER.name
+SOURCE = FOLDER / "ssgfptcontroller_native.c"
 
 
 def model_variables() -> list[dict]:
@@ -36,23 +35,7 @@ def model_variables() -> list[dict]:
     from controller import interface
     from controller.parameters import ControllerParameters
 
-    defaults = ControllerParameters()
-    variables = []
-    for f in fields(ControllerParameters):
-        kind = _TYPES.get(f.type if isinstance(f.type, str) else f.type.__name__)
-        if kind is None:
-            raise NativeBuildError(f"ControllerParameters.{f.name}: type {f.type} has no FMI type")
-        variables.append(
-            {
-                "name": f.name,
-                "type": kind,
-                "causality": "parameter",
-                "variability": f.metadata["variability"],
-                "description": describe(f.metadata["description"], f.metadata["unit"]),
-                "unit": f.metadata["unit"],
-                "start": getattr(defaults, f.name),
-            }
-        )
+    variables = parameter_variables(ControllerParameters)
     for name, kind, text, unit in interface.CALCULATED:
         variables.append({"name": name, "type": kind, "causality": "calculatedParameter", "variability": "fixed",
                           "description": describe(text, unit), "unit": unit, "start": None})
@@ -74,7 +57,9 @@ def model_variables() -> list[dict]:
     return variables
 
 
-def _controller() -> NativeFmu:
+@functools.lru_cache(maxsize=1)
+def recipe() -> NativeFmu:
+    """The controller's NativeFmu (controller/interface.py is read on first use, not at import)."""
     from controller import interface
 
     experiment = interface.DEFAULT_EXPERIMENT
@@ -89,18 +74,12 @@ def _controller() -> NativeFmu:
     )
 
 
-@functools.lru_cache(maxsize=1)
-def controller_fmu() -> NativeFmu:
-    """The NativeFmu of the controller (its definitions are read on first use, not at import)."""
-    return _controller()
-
-
-def build_native_controller(out_dir: Path, cc: str | None = None, version: str = "2.0",
-                            platforms: Sequence[Platform] | None = None) -> Path:
+def build(out_dir: Path, cc: str | None = None, version: str = "2.0",
+          platforms: Sequence[Platform] | None = None) -> Path:
     """Build SsgfptControllerNative.fmu (FMI ``version``, for ``platforms``) into out_dir
-    and return its path (see fmus.native_build.build_native: CompilerNotFound without a
-    C compiler)."""
-    return build_native(controller_fmu(), out_dir, cc, version, platforms)
+    and return its path (see fmus.toolkit.native_build.build_native: CompilerNotFound
+    without a C compiler)."""
+    return build_native(recipe(), out_dir, cc, version, platforms)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ Here, applied by ``fmus/build.py``:
 
 * :func:`loader_shim` - our C library in front of pythonfmu's: pythonfmu FMUs load
   in native (C/C++) hosts, a failed step is fmi2Error, no call reaches an instance
-  after fmi2Fatal (``fmus/pythonfmu_shim/shim.c``);
+  after fmi2Fatal (``fmus/toolkit/pythonfmu_shim/shim.c``);
 * :func:`disarm_exit_hook` - the double free at process exit;
 * :data:`ENTRY_SCRIPT` - the reference pythonfmu releases once per instance;
 * :func:`private_resource_name` - pythonfmu inside each FMU under a name of its own;
@@ -19,10 +19,10 @@ Here, applied by ``fmus/build.py``:
 * :func:`platform_binaries` - only the Linux binaries go into the FMU.
 
 Workarounds that cannot live here, because they must run inside the FMU (the build
-stages ``fmus/pythonfmu_runtime.py`` into each one) or in the generic master (``orchestrator/``
+stages ``fmus/toolkit/pythonfmu_runtime.py`` into each one) or in the generic master (``orchestrator/``
 never imports ``fmus/``); each one's docstring names the defect:
 
-* ``fmus/pythonfmu_runtime.py``: the import of pythonfmu under the FMU's private name; the
+* ``fmus/toolkit/pythonfmu_runtime.py``: the import of pythonfmu under the FMU's private name; the
   stderr copy of warnings and errors (``report``: pythonfmu passes the slave's log
   messages on only when the host turned debug logging on); ``refuse`` raises because
   a slave cannot return fmi2Error from pythonfmu, only raise (-> fmi2Fatal);
@@ -165,7 +165,7 @@ def private_resource_name(name: str, prefix: str) -> str:
     ``resources/pythonfmu/`` and the library puts that folder on ``sys.path``: two FMUs
     (ours, or ours and another vendor's) in one interpreter would share whichever
     ``pythonfmu`` was imported first, of whatever release.  Under a private name each
-    FMU imports its own (``fmus/pythonfmu_runtime.py`` does the import).
+    FMU imports its own (``fmus/toolkit/pythonfmu_runtime.py`` does the import).
     """
     public = "resources/pythonfmu/"
     return f"resources/{prefix}_pythonfmu/{name[len(public):]}" if name.startswith(public) else name
@@ -173,7 +173,7 @@ def private_resource_name(name: str, prefix: str) -> str:
 
 def complete_model_structure(xml: bytes, dependencies: dict[str, tuple[str, ...]] | None = None) -> bytes:
     """Rewrite ModelStructure (adding the InitialUnknowns) and LogCategories with the
-    project's one writer (:mod:`fmus.model_structure`).
+    project's one writer (:mod:`fmus.toolkit.model_structure`).
 
     pythonfmu's builder (``pythonfmu/fmi2slave.py``, ``to_xml``) writes Outputs but
     never InitialUnknowns, which FMI 2.0 (section 2.2.8) requires for a co-simulation
@@ -263,7 +263,7 @@ def _c_string(text: str) -> str:
 
 
 def loader_shim(model_identifier: str, guid: str, cc: str | None = None) -> bytes:
-    """Compile ``fmus/pythonfmu_shim/`` into the FMU's ``<id>.so``.
+    """Compile ``fmus/toolkit/pythonfmu_shim/`` into the FMU's ``<id>.so``.
 
     pythonfmu's library calls CPython without being linked to libpython
     (pythonfmu/pythonfmu-export/src/CMakeLists.txt: "on linux, dont link!"), so a

@@ -1,13 +1,13 @@
 """Build a system of co-simulation FMUs as one FMU: fmpy's container FMU.
 
-``ToraClosedLoop.fmu`` holds ToraPlant.fmu and SsgfptController.fmu under
-``resources/<Model>/`` and fmpy's prebuilt container library (written in Rust,
+The FMU (e.g. ``ToraClosedLoop.fmu``: ToraPlant.fmu and SsgfptController.fmu) holds
+the system's FMUs under ``resources/<Model>/`` and fmpy's prebuilt container library (written in Rust,
 ``fmpy/container_fmu/binaries/``) as its binary.  The container reads
 ``resources/container.json``: the components, the connections, and for each of its
 own variables the component variable it stands for.  It steps every component over
 its fixed step, then moves the outputs along the connections (Jacobi: the plant
 gets the torque of the previous cycle), so the system's Jacobi parameter set
-(``controller.response_delay = 1``) becomes the container's start values.
+(for the TORA loop ``controller.response_delay = 1``) becomes the container's start values.
 
 Everything comes from the system (:class:`orchestrator.ssp.SystemSpec`) and the
 components' model descriptions: the container's outputs are every output of every
@@ -34,10 +34,12 @@ import shutil
 import tempfile
 import uuid
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
-__all__ = ["CONTAINER_IDENTIFIER", "ContainerDefectChanged", "build_closed_loop", "build_system_fmu", "map_fmi2_type_names"]
+__all__ = ["CONTAINER_IDENTIFIER", "ContainerDefectChanged", "SystemFmuRecipe", "build_system_fmu",
+           "map_fmi2_type_names"]
 
 #: The container library's name inside fmpy and inside the FMU.
 CONTAINER_IDENTIFIER = "container_fmu"
@@ -50,6 +52,16 @@ NESTED_LEFT_OUT = "extra/"
 FMI3_TYPE_OF = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
 #: The variable types the container library accepts, as its deserializer lists them.
 LIBRARY_TYPE_LIST = b"Float32Float64UInt8Int16UInt16Int32UInt32Int64UInt64BooleanStringBinaryClock"
+
+
+@dataclass(frozen=True)
+class SystemFmuRecipe:
+    """What a system FMU's folder holds: its README.md and reference sets.  What it is
+    made of is the system it is built from (an orchestrator.ssp.SystemSpec of the same
+    name), which its application writes."""
+
+    model_name: str
+    folder: Path
 
 
 class ContainerDefectChanged(RuntimeError):
@@ -74,7 +86,7 @@ def map_fmi2_type_names(config_path: Path, library: Path) -> None:
     if LIBRARY_TYPE_LIST not in Path(library).read_bytes():
         raise ContainerDefectChanged(
             f"{library}: the container library no longer lists the type names {LIBRARY_TYPE_LIST.decode()!r}; "
-            "check fmus/closed_loop.py:map_fmi2_type_names against this fmpy release"
+            "check fmus/toolkit/system_fmu.py:map_fmi2_type_names against this fmpy release"
         )
     data = json.loads(Path(config_path).read_text(encoding="utf-8"))
     entries = [*data["variables"], *data["connections"]]
@@ -82,7 +94,7 @@ def map_fmi2_type_names(config_path: Path, library: Path) -> None:
     if not fmi2_names:
         raise ContainerDefectChanged(
             f"{config_path}: fmpy's write_configuration wrote no FMI 2 type name: it was fixed upstream, "
-            "remove fmus/closed_loop.py:map_fmi2_type_names"
+            "remove fmus/toolkit/system_fmu.py:map_fmi2_type_names"
         )
     for entry in entries:
         entry["variableType"] = FMI3_TYPE_OF.get(entry["variableType"], entry["variableType"])
@@ -144,7 +156,7 @@ def _start_of(variable, override: object) -> str:
     return text
 
 
-def build_closed_loop(
+def build_system_fmu(
     system,
     out_dir: Path,
     model_name: str,
@@ -282,16 +294,3 @@ def build_closed_loop(
             partial.unlink(missing_ok=True)
             raise
     return target
-
-
-
-def build_system_fmu(system, out_dir: Path, parameter_set: str | None = None, fmi_version: str = "2.0") -> Path:
-    """``<system.name>.fmu`` with the readme and reference sets of ``fmus/<system.name>/``
-    (an FMI 3.0 container for FMI 3.0 components with ``fmi_version="3.0"``)."""
-    from .build import FMU_FOLDER
-    from .reference_sets import add_reference_sets
-
-    folder = FMU_FOLDER / system.name
-    fmu = build_closed_loop(system, out_dir, system.name, parameter_set, readme=folder / "README.md",
-                            fmi_version=fmi_version)
-    return add_reference_sets(fmu, folder)

@@ -514,7 +514,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     fmi2Status status;
     ADMIT(c, DoStep, MODES_DoStep)
     if (!isfinite(currentCommunicationPoint) || !isfinite(communicationStepSize) || communicationStepSize < 0.0) {
-        char text[512];  /* pythonfmu's controllers would step on (fmus/native/instance.c checks the same) */
+        char text[512];  /* pythonfmu's controllers would step on (fmus/toolkit/native/instance.c checks the same) */
         snprintf(text, sizeof text, "%s: the communication step from t = %.17g by %.17g s is refused: its time and "
                  "step size must be finite, the step size not negative", s->name, currentCommunicationPoint,
                  communicationStepSize);

@@ -197,7 +197,7 @@ def report(slave, message: str, status) -> None:
     debug logging on (the queue is drained in ``clearLogBuffer``,
     pythonfmu/pythonfmu-export/src/pythonfmu/PySlaveInstance.cpp); without the
     stderr copy, ``fmpy simulate`` would show a bare status code.  Listed with the
-    other pythonfmu workarounds in ``fmus/pythonfmu_compat.py``.
+    other pythonfmu workarounds in ``fmus/toolkit/pythonfmu_compat.py``.
     """
     slave.log(f"{slave.instance_name}: {message}", status)
     if status >= Fmi2Status.warning and os.environ.get(STDERR_SWITCH, "1") != "0":

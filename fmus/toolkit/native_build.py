@@ -1,16 +1,16 @@
-"""Build the native FMUs (C, no Python inside), starting with ToraPlantNative.fmu.
+"""Build a native FMU (C, no Python inside) from its recipe, a :class:`NativeFmu`.
 
 Each native FMU is one model file in C (its variable table and its physics or law)
-over the layers shared in ``fmus/native/`` (the Python-parity helpers, the generic
+over the layers shared in ``native/`` beside this module (the Python-parity helpers, the generic
 integrator, the version-neutral model interface ``model.h`` with its core
 ``instance.c``, and the glue of one FMI version), and has the interface of its
 pythonfmu twin.  Nothing about that interface is written twice
 by hand:
 
-* ``modelDescription.xml`` is generated from the Python definitions (for the plant
-  ``fmus/ToraPlant/toraplant_physics.py``: ``PlantParameters`` and its field
-  metadata, ``INPUT_SIGNALS``, ``OUTPUT_SIGNALS``), with ModelStructure Outputs and
-  InitialUnknowns, so ``fmpy validate`` reports nothing;
+* ``modelDescription.xml`` is generated from the Python definitions the recipe reads
+  its variables from (for the plant ``fmus/ToraPlant/toraplant_physics.py``:
+  ``PlantParameters`` and its field metadata, ``INPUT_SIGNALS``, ``OUTPUT_SIGNALS``),
+  with ModelStructure Outputs and InitialUnknowns, so ``fmpy validate`` reports nothing;
 * the variable table of the model file (``MODEL_VARIABLES``: names in
   value-reference order, start values, kinds) is checked against the same
   definitions before compiling; a mismatch stops the build, and
@@ -21,8 +21,8 @@ The sources are compiled against the FMI headers that fmpy ships, by
 ``binaries/linux64/<model>.so``; ``tora-cosim build`` adds ``win64/<model>.dll`` and
 ``aarch64-linux/<model>.so`` where the cross compilers are, FMI 3.0 names in FMI 3.0);
 the FMU also carries its readme (``documentation/README.md``) and its sources
-(``sources/``).  A new native FMU needs one :class:`NativeFmu` and one call of
-:func:`build_native`: the per-platform compile is here, for all of them.  The archive is
+(``sources/``).  A new native FMU needs one :class:`NativeFmu` (its ``recipe.py``) and
+one call of :func:`build_native`: the per-platform compile is here, for all of them.  The archive is
 written under a temporary name and renamed, so a reader never sees half an FMU.
 """
 
@@ -39,7 +39,7 @@ import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import ModuleType
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 from orchestrator import compilers
 from orchestrator.compilers import HOST_PLATFORM, Platform
@@ -47,36 +47,29 @@ from orchestrator.compilers import HOST_PLATFORM, Platform
 from . import native_description
 
 __all__ = [
+    "COMMON_FOLDER",
     "CompilerNotFound",
-    "MODEL_IDENTIFIER",
     "NativeBuildError",
     "NativeFmu",
     "build_native",
-    "build_native_plant",
-    "load_model_module",
     "check_variable_table",
-    "model_variables",
+    "describe",
+    "find_compiler",
+    "fmpy_include_dir",
+    "load_model_module",
+    "parameter_variables",
     "render_variable_table",
 ]
 
-FMU_FOLDER = Path(__file__).resolve().parent
 #: The layers every native FMU shares: the Python-parity helpers, the generic
 #: integrator, the version-neutral model interface and its core, then the glue of
 #: one FMI version (GLUE_SOURCES).
-COMMON_FOLDER = FMU_FOLDER / "native"
+COMMON_FOLDER = Path(__file__).resolve().parent / "native"
 COMMON_SOURCES = tuple(
     COMMON_FOLDER / name
     for name in ("python_parity.h", "python_parity.c", "dp45.h", "dp45.c", "model.h", "instance.c")
 )
 GLUE_SOURCES = {"2.0": (COMMON_FOLDER / "fmi2_functions.c",), "3.0": (COMMON_FOLDER / "fmi3_functions.c",)}
-NATIVE_FOLDER = FMU_FOLDER / "ToraPlantNative"
-SOURCE = NATIVE_FOLDER / "toraplant_native.c"
-PHYSICS = FMU_FOLDER / "ToraPlant" / "toraplant_physics.py"
-
-MODEL_IDENTIFIER = "ToraPlantNative"
-DESCRIPTION = "Exact TORA variant of Tar, Bito, Rudas (2016), eq. (4); Dormand-Prince RK 4(5) inside; native C"
-#: As ToraPlant.fmu's DefaultExperiment (toraplant_slave.ToraPlant.default_experiment).
-DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 30.0, "stepSize": 0.001}
 #: The flags are orchestrator/compilers.py's, for every platform: among them
 #: -ffp-contract=off, no fused multiply-add even where the target has one, so the C
 #: code evaluates every expression exactly as the Python plant does.
@@ -101,10 +94,14 @@ class NativeFmu:
     source: Path  # the model's C file, with its MODEL_VARIABLES table
     definitions: str  # where the Python definitions live (for messages)
     variables: Callable[[], list[dict]]
-    default_experiment: dict = field(default_factory=lambda: dict(DEFAULT_EXPERIMENT))
+    #: DefaultExperiment: startTime, stopTime, stepSize.
+    default_experiment: dict
     #: Model Exchange: derivative -> the state it is the derivative of (empty: the FMU
     #: is for co-simulation only).  The C model's STATES table lists the same states.
     derivatives: dict[str, str] = field(default_factory=dict)
+    #: Direct feedthrough: output -> the inputs it depends on (written as ModelStructure
+    #: dependencies; empty: no output depends on an input within a step).
+    dependencies: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     @property
     def readme(self) -> Path:
@@ -136,45 +133,31 @@ def load_model_module(path: Path, name: str) -> ModuleType:
     return module
 
 
-def load_physics() -> ModuleType:
-    """toraplant_physics.py, the plant's physics (parameters, signals, start values)."""
-    return load_model_module(PHYSICS, "_tora_native_build_physics")
-
-
 def describe(text: str, unit: str) -> str:
-    """As fmus/support.describe: pythonfmu writes no unit attribute, so the unit goes
-    into the description; ToraPlant.fmu's descriptions read exactly like this."""
+    """As pythonfmu_runtime.describe: pythonfmu writes no unit attribute, so the unit
+    goes into the description; the pythonfmu twins' descriptions read exactly like this."""
     return f"{text} [{unit}]" if unit else text
 
 
-def model_variables(physics: ModuleType | None = None) -> list[dict]:
-    """The plant's variables in value-reference order, as ToraPlant.fmu declares them.
+#: Python field types -> FMI 2.0 types (the names the model descriptions use).
+FMI_TYPES = {"float": "Real", "int": "Integer", "bool": "Boolean"}
 
-    Each is a dict with name, causality, variability (None: the default, continuous),
-    description and start (None: no start attribute).
-    """
-    physics = physics or load_physics()
+
+def parameter_variables(parameters: type, types: Mapping[str, str] = FMI_TYPES) -> list[dict]:
+    """The variables of a parameters dataclass, in field order: each field's metadata
+    gives its variability, description and unit, its default the start value.  Only
+    the field types in ``types`` are allowed (a plant of Reals only passes {"float": "Real"})."""
+    defaults = parameters()
     variables = []
-    defaults = physics.PlantParameters()
-    for f in fields(physics.PlantParameters):
-        if f.type not in ("float", float):
-            raise NativeBuildError(f"PlantParameters.{f.name}: type {f.type}; the native plant has Reals only")
-        variables.append(
-            dict(
-                name=f.name,
-                causality="parameter",
-                variability=f.metadata["variability"],
-                description=describe(f.metadata["description"], f.metadata["unit"]),
-                unit=f.metadata["unit"],
-                start=float(getattr(defaults, f.name)),
-            )
-        )
-    for name, text, unit, start in physics.INPUT_SIGNALS:
-        variables.append(dict(name=name, causality="input", variability=None, description=describe(text, unit),
-                              unit=unit, start=float(start)))
-    for name, text, unit in physics.OUTPUT_SIGNALS:
-        variables.append(dict(name=name, causality="output", variability=None, description=describe(text, unit),
-                              unit=unit, start=None))
+    for f in fields(parameters):
+        kind = types.get(f.type if isinstance(f.type, str) else f.type.__name__)
+        if kind is None:
+            raise NativeBuildError(f"{parameters.__name__}.{f.name}: type {f.type} has no FMI type this FMU supports"
+                                   f" ({', '.join(types.values())})")
+        start = getattr(defaults, f.name)
+        variables.append(dict(name=f.name, type=kind, causality="parameter", variability=f.metadata["variability"],
+                              description=describe(f.metadata["description"], f.metadata["unit"]),
+                              unit=f.metadata["unit"], start=float(start) if kind == "Real" else start))
     return variables
 
 
@@ -191,7 +174,7 @@ _TABLE = re.compile(r"#define\s+MODEL_VARIABLES\(X\)((?:[^\n]*\\\n)*[^\n]*)")
 
 
 def kind_token(variable: dict) -> str:
-    """The kind of a variable as the C tables spell it (see fmus/native/model.h)."""
+    """The kind of a variable as the C tables spell it (see fmus/toolkit/native/model.h)."""
     kind = _KIND.get((variable["causality"], variable["variability"]))
     suffix = _TYPE_SUFFIX.get(variable.get("type", "Real"))
     if kind is None or suffix is None:
@@ -223,9 +206,8 @@ def render_variable_table(variables: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def check_variable_table(
-    variables: list[dict], source: str, source_name: str = SOURCE.name, definitions: str = "toraplant_physics"
-) -> None:
+def check_variable_table(variables: list[dict], source: str, source_name: str = "the model file",
+                         definitions: str = "the Python definitions") -> None:
     """The C file's MODEL_VARIABLES table must list exactly these variables, in this
     order, with these start values and kinds; otherwise the binary would not match its XML."""
     block = _TABLE.search(source)
@@ -249,9 +231,9 @@ def check_variable_table(
             )
 
 
-def model_description(variables: list[dict], guid: str, fmu: NativeFmu | None = None, version: str = "2.0") -> bytes:
-    """modelDescription.xml of a native FMU (default: the plant) for FMI ``version``."""
-    return native_description.model_description(variables, guid, fmu or PLANT, version)
+def model_description(variables: list[dict], guid: str, fmu: NativeFmu, version: str = "2.0") -> bytes:
+    """modelDescription.xml of a native FMU for FMI ``version``."""
+    return native_description.model_description(variables, guid, fmu, version)
 
 
 def fmpy_include_dir() -> Path:
@@ -266,7 +248,7 @@ def fmpy_include_dir() -> Path:
     return folder
 
 
-def find_compiler(cc: str | None, needed_by: str = f"{MODEL_IDENTIFIER}.fmu") -> list[str]:
+def find_compiler(cc: str | None, needed_by: str = "the native FMUs") -> list[str]:
     """The host's compiler command: cc (may carry arguments, e.g. 'ccache gcc'), else $CC, else cc."""
     try:
         return compilers.find_compiler(HOST_PLATFORM, cc, needed_by)
@@ -369,16 +351,3 @@ def build_native(fmu: NativeFmu, out_dir: Path, cc: str | None = None, version: 
             partial.unlink(missing_ok=True)
             raise
     return target
-
-
-#: The plant's Model Exchange form: q' = dq, dq' = ddq (the STATES of toraplant_native.c).
-PLANT_DERIVATIVES = {f"dq{i}": f"q{i}" for i in (1, 2, 3)} | {f"ddq{i}": f"dq{i}" for i in (1, 2, 3)}
-PLANT = NativeFmu(MODEL_IDENTIFIER, DESCRIPTION, SOURCE, "toraplant_physics", lambda: model_variables(),
-                  derivatives=PLANT_DERIVATIVES)
-
-
-def build_native_plant(out_dir: Path, cc: str | None = None, version: str = "2.0",
-                       platforms: Sequence[Platform] | None = None) -> Path:
-    """Build ToraPlantNative.fmu (FMI ``version``) into out_dir and return its path
-    (see build_native)."""
-    return build_native(PLANT, out_dir, cc, version, platforms)

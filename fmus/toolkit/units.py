@@ -53,7 +53,7 @@ def unit_definitions(units: set[str] | list[str]) -> ElementTree.Element:
     element = ElementTree.Element("UnitDefinitions")
     for name in sorted(set(units)):
         if name not in BASE_UNITS:
-            raise UnitError(f"unit {name!r} has no base-unit definition in fmus/units.py")
+            raise UnitError(f"unit {name!r} has no base-unit definition in fmus/toolkit/units.py")
         unit = ElementTree.SubElement(element, "Unit", name=name)
         ElementTree.SubElement(unit, "BaseUnit", {k: str(v) for k, v in BASE_UNITS[name].items()})
     return element

@@ -1,7 +1,7 @@
 """The ModelStructure and the LogCategories of every FMU the project builds, written once.
 
-Both builders use it: :mod:`fmus.native_description` for the native FMUs (FMI 2.0 and
-3.0) and :func:`fmus.pythonfmu_compat.complete_model_structure` for the pythonfmu ones
+Both builders use it: :mod:`fmus.toolkit.native_description` for the native FMUs (FMI 2.0 and
+3.0) and :func:`fmus.toolkit.pythonfmu_compat.complete_model_structure` for the pythonfmu ones
 (whose builder writes Outputs but never the InitialUnknowns FMI 2.0 requires).
 
 The rule (FMI 2.0 section 2.2.8, FMI 3.0 section 2.4.8): every output is an Output;
@@ -22,7 +22,7 @@ __all__ = ["DEPENDENCY_KINDS", "LOG_CATEGORIES", "StructureError", "structure", 
            "write_model_structure"]
 
 #: The log categories of every FMU of the project (pythonfmu's Fmi2Slave defaults, in
-#: their order); fmus/native/instance.c accepts exactly these names.
+#: their order); fmus/toolkit/native/instance.c accepts exactly these names.
 LOG_CATEGORIES = {
     "logStatusWarning": "Log messages with fmi2Warning status.",
     "logStatusDiscard": "Log messages with fmi2Discard status.",

@@ -2,7 +2,7 @@
  * Python's float semantics in C, so that the native models and their Python twins
  * agree to the last bit and in their messages: repr() of a float, round(), min()/
  * max() with Python's NaN behaviour, the exception texts, and the t0 + k h
- * communication grid of fmus/pythonfmu_runtime.py (CommunicationGrid).  No FMI here.
+ * communication grid of fmus/toolkit/pythonfmu_runtime.py (CommunicationGrid).  No FMI here.
  */
 #ifndef PYTHON_PARITY_H
 #define PYTHON_PARITY_H
@@ -24,7 +24,7 @@ double py_round(double x); /* round() of a float: ties to even */
 #define DIVISION_BY_ZERO "float division by zero"
 #define DOMAIN_ERROR "math domain error"
 
-/* Communication points as t0 + k h: CommunicationGrid of fmus/pythonfmu_runtime.py. */
+/* Communication points as t0 + k h: CommunicationGrid of fmus/toolkit/pythonfmu_runtime.py. */
 typedef struct {
     double start, step; /* t0 and h0 (h0 if has_step) */
     int32_t has_step;

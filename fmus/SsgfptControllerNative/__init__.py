@@ -1,0 +1,1 @@
+"""SsgfptControllerNative.fmu's folder: recipe.py (what goes into the FMU), README.md, references/."""

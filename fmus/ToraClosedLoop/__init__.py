@@ -1,0 +1,1 @@
+"""ToraClosedLoop.fmu's folder: recipe.py (what goes into the FMU), README.md, references/."""

@@ -1,0 +1,1 @@
+"""ToraPlant.fmu's folder: recipe.py (what goes into the FMU), README.md, references/."""
