@@ -18,7 +18,8 @@ from typing import Sequence
 
 from orchestrator.compilers import Platform
 
-from .toolkit.native_build import CompilerNotFound
+from .toolkit.native_build import CompilerNotFound, NativeFmu, build_native
+from .toolkit.pythonfmu_build import FmuRecipe, build_fmu
 from .toolkit.reference_sets import add_reference_sets
 
 __all__ = [
@@ -48,16 +49,28 @@ FMI3_FOLDER = "fmi3"
 
 
 def recipe_module(model: str) -> ModuleType:
-    """``fmus/<model>/recipe.py``: its ``recipe()`` and (but for the system FMUs) ``build()``."""
+    """``fmus/<model>/recipe.py``: its ``recipe()`` says what goes into the FMU."""
     if model not in (*PYTHONFMU_MODELS, *NATIVE_MODELS, *SYSTEM_MODELS):
         raise KeyError(f"{model}: not an FMU of this project (fmus/build.py lists them)")
     return importlib.import_module(f"{__package__}.{model}.recipe")
 
 
-def build_model(model: str, out_dir: Path, **options) -> Path:
-    """Build one FMU (pythonfmu or native; ``options`` go to its recipe's ``build``:
-    cc, version, platforms for the native ones) with its reference sets; returns its path."""
-    return add_reference_sets(recipe_module(model).build(Path(out_dir), **options), FMU_FOLDER / model)
+def build_model(model: str, out_dir: Path, references: bool = True, cc: str | None = None, version: str = "2.0",
+                platforms: Sequence[Platform] | None = None) -> Path:
+    """Build one pythonfmu or native FMU into out_dir, with its reference sets unless
+    ``references`` is false; returns its path.  ``cc``, ``version`` and ``platforms``
+    are the native builder's (fmus.toolkit.native_build.build_native); a pythonfmu FMU
+    is FMI 2.0 for its host only."""
+    recipe = recipe_module(model).recipe()
+    if isinstance(recipe, NativeFmu):
+        fmu = build_native(recipe, Path(out_dir), cc, version, platforms)
+    elif isinstance(recipe, FmuRecipe):
+        if version != "2.0":
+            raise ValueError(f"{model}: a pythonfmu FMU is FMI 2.0 only, not {version}")
+        fmu = build_fmu(recipe, Path(out_dir))
+    else:
+        raise ValueError(f"{model}: a system FMU is built from its system (fmus.build.build_system)")
+    return add_reference_sets(fmu, FMU_FOLDER / model) if references else fmu
 
 
 def build_all(out_dir: Path, native: bool = True, platforms: Sequence[Platform] | None = None) -> dict[str, Path]:

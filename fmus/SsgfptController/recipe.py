@@ -2,7 +2,7 @@
 package inside as `ssgfptcontroller_law`.
 
 Built by fmus.toolkit.pythonfmu_build from ``ssgfptcontroller_slave.py`` (the slave class)
-and what it lists here; ``tora-cosim build`` builds it into ``out/``.
+and what it lists here; ``tora-cosim build`` builds it into ``out/`` (fmus/build.py).
 """
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import functools
 from pathlib import Path
 
 import controller
-from fmus.toolkit.pythonfmu_build import FmuRecipe, build_fmu
+from fmus.toolkit.pythonfmu_build import FmuRecipe
 
-__all__ = ["build", "recipe"]
+__all__ = ["recipe"]
 
 FOLDER = Path(__file__).resolve().parent
 #: The control laws (stdlib only), copied into the FMU under a private name.
@@ -24,8 +24,3 @@ CONTROLLER_PACKAGE = Path(controller.__file__).resolve().parent
 def recipe() -> FmuRecipe:
     """What goes into SsgfptController.fmu."""
     return FmuRecipe(FOLDER.name, "ssgfptcontroller", FOLDER, packages={"ssgfptcontroller_law": CONTROLLER_PACKAGE})
-
-
-def build(out_dir: Path) -> Path:
-    """Build SsgfptController.fmu into out_dir and return its path."""
-    return build_fmu(recipe(), out_dir)

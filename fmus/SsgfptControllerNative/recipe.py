@@ -15,12 +15,10 @@ from __future__ import annotations
 import functools
 import sys
 from pathlib import Path
-from typing import Sequence
 
-from fmus.toolkit.native_build import NativeFmu, build_native, describe, parameter_variables, render_variable_table
-from orchestrator.compilers import Platform
+from fmus.toolkit.native_build import NativeFmu, describe, parameter_variables, render_variable_table
 
-__all__ = ["MODEL_IDENTIFIER", "SOURCE", "build", "model_variables", "recipe"]
+__all__ = ["MODEL_IDENTIFIER", "SOURCE", "model_variables", "recipe"]
 
 FOLDER = Path(__file__).resolve().parent
 MODEL_IDENTIFIER = FOLDER.name
@@ -72,14 +70,6 @@ def recipe() -> NativeFmu:
         {"startTime": float(experiment["start_time"]), "stopTime": float(experiment["stop_time"]),
          "stepSize": float(experiment["step_size"])},
     )
-
-
-def build(out_dir: Path, cc: str | None = None, version: str = "2.0",
-          platforms: Sequence[Platform] | None = None) -> Path:
-    """Build SsgfptControllerNative.fmu (FMI ``version``, for ``platforms``) into out_dir
-    and return its path (see fmus.toolkit.native_build.build_native: CompilerNotFound
-    without a C compiler)."""
-    return build_native(recipe(), out_dir, cc, version, platforms)
 
 
 if __name__ == "__main__":

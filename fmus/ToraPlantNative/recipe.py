@@ -14,19 +14,17 @@ import functools
 import sys
 from pathlib import Path
 from types import ModuleType
-from typing import Sequence
 
 from fmus.toolkit.native_build import (
     NativeFmu,
-    build_native,
-    describe,
+    input_variables,
     load_model_module,
+    output_variables,
     parameter_variables,
     render_variable_table,
 )
-from orchestrator.compilers import Platform
 
-__all__ = ["MODEL_IDENTIFIER", "SOURCE", "build", "load_physics", "model_variables", "recipe"]
+__all__ = ["MODEL_IDENTIFIER", "SOURCE", "load_physics", "model_variables", "recipe"]
 
 FOLDER = Path(__file__).resolve().parent
 MODEL_IDENTIFIER = FOLDER.name
@@ -50,14 +48,8 @@ def model_variables(physics: ModuleType | None = None) -> list[dict]:
     description and start (None: no start attribute).
     """
     physics = physics or load_physics()
-    variables = parameter_variables(physics.PlantParameters, {"float": "Real"})
-    for name, text, unit, start in physics.INPUT_SIGNALS:
-        variables.append(dict(name=name, causality="input", variability=None, description=describe(text, unit),
-                              unit=unit, start=float(start)))
-    for name, text, unit in physics.OUTPUT_SIGNALS:
-        variables.append(dict(name=name, causality="output", variability=None, description=describe(text, unit),
-                              unit=unit, start=None))
-    return variables
+    return [*parameter_variables(physics.PlantParameters, {"float": "Real"}), *input_variables(physics.INPUT_SIGNALS),
+            *output_variables(physics.OUTPUT_SIGNALS)]
 
 
 @functools.lru_cache(maxsize=1)
@@ -72,13 +64,6 @@ def recipe() -> NativeFmu:
         DEFAULT_EXPERIMENT,
         derivatives=DERIVATIVES,
     )
-
-
-def build(out_dir: Path, cc: str | None = None, version: str = "2.0",
-          platforms: Sequence[Platform] | None = None) -> Path:
-    """Build ToraPlantNative.fmu (FMI ``version``, for ``platforms``) into out_dir and
-    return its path (see fmus.toolkit.native_build.build_native)."""
-    return build_native(recipe(), out_dir, cc, version, platforms)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """ToraSensor.fmu: the sensor (torasensor_model.py) as a pythonfmu FMU.
 
 Built by fmus.toolkit.pythonfmu_build from ``torasensor_slave.py`` (the slave class)
-and what it lists here; ``tora-cosim build`` builds it into ``out/``.
+and what it lists here; ``tora-cosim build`` builds it into ``out/`` (fmus/build.py).
 """
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
-from fmus.toolkit.pythonfmu_build import FmuRecipe, build_fmu
+from fmus.toolkit.pythonfmu_build import FmuRecipe
 
-__all__ = ["build", "recipe"]
+__all__ = ["recipe"]
 
 FOLDER = Path(__file__).resolve().parent
 
@@ -20,8 +20,3 @@ FOLDER = Path(__file__).resolve().parent
 def recipe() -> FmuRecipe:
     """What goes into ToraSensor.fmu."""
     return FmuRecipe(FOLDER.name, "torasensor", FOLDER, modules=("torasensor_model.py",))
-
-
-def build(out_dir: Path) -> Path:
-    """Build ToraSensor.fmu into out_dir and return its path."""
-    return build_fmu(recipe(), out_dir)

@@ -15,19 +15,17 @@ import functools
 import sys
 from pathlib import Path
 from types import ModuleType
-from typing import Sequence
 
 from fmus.toolkit.native_build import (
     NativeFmu,
-    build_native,
-    describe,
+    input_variables,
     load_model_module,
+    output_variables,
     parameter_variables,
     render_variable_table,
 )
-from orchestrator.compilers import Platform
 
-__all__ = ["MODEL_IDENTIFIER", "SOURCE", "build", "load_model", "model_variables", "recipe"]
+__all__ = ["MODEL_IDENTIFIER", "SOURCE", "load_model", "model_variables", "recipe"]
 
 FOLDER = Path(__file__).resolve().parent
 MODEL_IDENTIFIER = FOLDER.name
@@ -45,14 +43,8 @@ def load_model() -> ModuleType:
 def model_variables(model: ModuleType | None = None) -> list[dict]:
     """The sensor's variables in value-reference order, as ToraSensor.fmu declares them."""
     model = model or load_model()
-    variables = parameter_variables(model.SensorParameters, {"float": "Real", "int": "Integer"})
-    for name, text, unit, start in model.INPUT_SIGNALS:
-        variables.append(dict(name=name, causality="input", variability=None, description=describe(text, unit),
-                              unit=unit, start=float(start)))
-    for name, text, unit in model.OUTPUT_SIGNALS:
-        variables.append(dict(name=name, causality="output", variability="discrete",
-                              description=describe(text, unit), unit=unit, start=None, value=0.0))
-    return variables
+    return [*parameter_variables(model.SensorParameters, {"float": "Real", "int": "Integer"}),
+            *input_variables(model.INPUT_SIGNALS), *output_variables(model.OUTPUT_SIGNALS, "discrete", value=0.0)]
 
 
 @functools.lru_cache(maxsize=1)
@@ -68,14 +60,6 @@ def recipe() -> NativeFmu:
         DEFAULT_EXPERIMENT,
         dependencies=dict(model.OUTPUT_DEPENDENCIES),
     )
-
-
-def build(out_dir: Path, cc: str | None = None, version: str = "2.0",
-          platforms: Sequence[Platform] | None = None) -> Path:
-    """Build ToraSensorNative.fmu (FMI ``version``, for ``platforms``) into out_dir and
-    return its path (see fmus.toolkit.native_build.build_native: CompilerNotFound
-    without a C compiler)."""
-    return build_native(recipe(), out_dir, cc, version, platforms)
 
 
 if __name__ == "__main__":

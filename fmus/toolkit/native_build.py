@@ -57,6 +57,8 @@ __all__ = [
     "find_compiler",
     "fmpy_include_dir",
     "load_model_module",
+    "input_variables",
+    "output_variables",
     "parameter_variables",
     "render_variable_table",
 ]
@@ -159,6 +161,20 @@ def parameter_variables(parameters: type, types: Mapping[str, str] = FMI_TYPES) 
                               description=describe(f.metadata["description"], f.metadata["unit"]),
                               unit=f.metadata["unit"], start=float(start) if kind == "Real" else start))
     return variables
+
+
+def input_variables(signals) -> list[dict]:
+    """Real inputs from (name, description, unit, start) rows, as the pythonfmu twins register them."""
+    return [dict(name=name, causality="input", variability=None, description=describe(text, unit), unit=unit,
+                 start=float(start)) for name, text, unit, start in signals]
+
+
+def output_variables(signals, variability: str | None = None, value: float | None = None) -> list[dict]:
+    """Real outputs from (name, description, unit) rows; ``variability`` None is continuous,
+    ``value`` what the pythonfmu twin starts them with (None: nothing to check in the C table)."""
+    extra = {} if value is None else {"value": value}
+    return [dict(name=name, causality="output", variability=variability, description=describe(text, unit),
+                 unit=unit, start=None, **extra) for name, text, unit in signals]
 
 
 _KIND = {

@@ -16,11 +16,8 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.util import read_csv
 from fmpy.validation import validate_fmu
 
-from fmus.build import FMU_FOLDER, build_native_fmi3
-from fmus.SsgfptControllerNative.recipe import build as build_native_controller
-from fmus.ToraPlantNative.recipe import build as build_native_plant
+from fmus.build import FMU_FOLDER, NATIVE_MODELS, build_model, build_native_fmi3
 from fmus.ToraPlantNative.recipe import load_physics
-from fmus.ToraSensorNative.recipe import build as build_native_sensor
 from tests.helpers import c_compiler
 
 # They build native FMUs: the integration tier (see tests/conftest.py).
@@ -37,8 +34,7 @@ def fmi3(tmp_path_factory) -> dict[str, Path]:
 @pytest.fixture(scope="module")
 def fmi2(tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("fmi2")
-    return {"ToraPlantNative": build_native_plant(out), "SsgfptControllerNative": build_native_controller(out),
-            "ToraSensorNative": build_native_sensor(out)}
+    return {model: build_model(model, out, references=False) for model in NATIVE_MODELS}
 
 
 @pytest.mark.parametrize("model", MODELS)

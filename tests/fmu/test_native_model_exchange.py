@@ -22,9 +22,8 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.util import read_csv
 
-from fmus.build import FMU_FOLDER
+from fmus.build import FMU_FOLDER, build_model
 from fmus.toolkit.model_exchange import hold_inputs
-from fmus.ToraPlantNative.recipe import build as build_native_plant
 from orchestrator.tora.references import OPEN_LOOP_MODE, OPEN_LOOP_SCENARIO
 from tests.fmpy_cli import run_program
 from tests.helpers import c_compiler
@@ -40,7 +39,8 @@ HANGING = FMU_FOLDER / MODEL / "references" / OPEN_LOOP_SCENARIO / OPEN_LOOP_MOD
 
 @pytest.fixture(scope="module")
 def plants(tmp_path_factory) -> dict[str, Path]:
-    return {version: build_native_plant(tmp_path_factory.mktemp(f"me{version[0]}"), version=version)
+    return {version: build_model("ToraPlantNative", tmp_path_factory.mktemp(f"me{version[0]}"), version=version,
+                                references=False)
             for version in ("2.0", "3.0")}
 
 

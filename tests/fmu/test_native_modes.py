@@ -20,10 +20,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
-from fmus.SsgfptControllerNative.recipe import build as build_native_controller
+from fmus.build import NATIVE_MODELS, build_model
 from fmus.toolkit.native_build import COMMON_FOLDER, find_compiler, fmpy_include_dir
-from fmus.ToraPlantNative.recipe import build as build_native_plant
-from fmus.ToraSensorNative.recipe import build as build_native_sensor
 from tests.fmi_standard import STANDARD, STANDARD3
 from tests.helpers import c_compiler
 from tests.paths import DATA
@@ -78,9 +76,8 @@ def fmus(tmp_path_factory) -> dict[tuple[str, str], Path]:
     built = {}
     for version in TABLES:
         out = tmp_path_factory.mktemp(f"native{version[0]}")
-        built[version, "ToraPlantNative"] = build_native_plant(out, version=version)
-        built[version, "SsgfptControllerNative"] = build_native_controller(out, version=version)
-        built[version, "ToraSensorNative"] = build_native_sensor(out, version=version)
+        for model in NATIVE_MODELS:
+            built[version, model] = build_model(model, out, version=version, references=False)
     return built
 
 

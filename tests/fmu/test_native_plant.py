@@ -18,10 +18,10 @@ from fmpy.fmi2 import (
 )
 from fmpy.validation import validate_fmu
 
+from fmus.build import build_model
 from fmus.toolkit import native_build
 from fmus.toolkit.native_build import CompilerNotFound, NativeBuildError
 from fmus.ToraPlantNative import recipe as native_plant
-from fmus.ToraPlantNative.recipe import build as build_native_plant
 from orchestrator import api
 from orchestrator.tora import system as tora
 from tests.helpers import c_compiler
@@ -35,7 +35,7 @@ pytestmark = pytest.mark.skipif(not HAVE_CC, reason="no C compiler ($CC or cc on
 
 @pytest.fixture(scope="module")
 def native_fmu(tmp_path_factory) -> Path:
-    return build_native_plant(tmp_path_factory.mktemp("native"))
+    return build_model("ToraPlantNative", tmp_path_factory.mktemp("native"), references=False)
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +110,7 @@ def test_the_c_file_compiles_without_warnings(tmp_path):
 
 def test_a_missing_compiler_is_a_one_line_error(tmp_path):
     with pytest.raises(CompilerNotFound) as caught:
-        build_native_plant(tmp_path, cc="no-such-c-compiler-here")
+        build_model("ToraPlantNative", tmp_path, cc="no-such-c-compiler-here", references=False)
     assert isinstance(caught.value, RuntimeError)
     assert "no-such-c-compiler-here" in str(caught.value) and "\n" not in str(caught.value)
     assert not list(tmp_path.iterdir())
@@ -127,7 +127,7 @@ def test_a_stale_c_variable_table_stops_the_build():
 
 
 def test_rebuilding_gives_the_same_guid_and_leaves_no_temporary_file(native_fmu, tmp_path):
-    again = build_native_plant(tmp_path)
+    again = build_model("ToraPlantNative", tmp_path, references=False)
     assert read_model_description(str(again)).guid == read_model_description(str(native_fmu)).guid
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ToraPlantNative.fmu"]  # no temporary left
 

@@ -5,6 +5,7 @@ FMI 2.0 (SourceFiles of the model description) and 3.0 (sources/buildDescription
 
 from __future__ import annotations
 
+import functools
 import subprocess
 import sys
 import zipfile
@@ -23,7 +24,7 @@ from fmpy.fmi2 import (
 from fmpy.fmi3 import FMU3Slave
 from fmpy.util import read_csv
 
-from fmus.build import FMU_FOLDER, NATIVE_MODELS, recipe_module
+from fmus.build import FMU_FOLDER, NATIVE_MODELS, build_model
 from orchestrator.tora.references import (
     OPEN_LOOP_MODE,
     OPEN_LOOP_MODELS,
@@ -35,7 +36,7 @@ from tests.helpers import c_compiler
 
 pytestmark = [pytest.mark.skipif(c_compiler() is None, reason="no C compiler to build the native FMUs"),
               pytest.mark.integration, pytest.mark.fmu_build]
-BUILDERS = {model: recipe_module(model).build for model in NATIVE_MODELS}
+BUILDERS = {model: functools.partial(build_model, model, references=False) for model in NATIVE_MODELS}
 #: The sensor's sets are made with every stage on (orchestrator/tora/references.py).
 SENSOR_START = {name: int(value) if value.isdigit() else float(value) for name, value in SENSOR_PARAMETERS}
 CASES = [(version, model) for version in ("2.0", "3.0") for model in BUILDERS]

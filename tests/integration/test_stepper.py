@@ -88,9 +88,9 @@ def test_rows_and_csv_are_bit_identical(system_file, tmp_path, monkeypatch, used
 
 @pytest.fixture(scope="module")
 def native_plant(tmp_path_factory):
-    from fmus.ToraPlantNative.recipe import build
+    from fmus.build import build_model
 
-    return build(tmp_path_factory.mktemp("native"))
+    return build_model("ToraPlantNative", tmp_path_factory.mktemp("native"), references=False)
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])

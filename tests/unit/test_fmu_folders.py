@@ -36,7 +36,6 @@ def test_each_folder_has_its_recipe_readme_and_reference_sets(model):
     assert isinstance(recipe, KIND[model])
     assert (recipe.folder if hasattr(recipe, "folder") else recipe.source.parent) == folder
     assert getattr(recipe, "model_name", getattr(recipe, "model_identifier", None)) == model
-    assert (KIND[model] is SystemFmuRecipe) != hasattr(module, "build")
     assert (folder / "README.md").read_text().startswith(f"# {model}\n")
     assert any(path.name == f"{model}_ref.csv" for path in reference_files(folder))
 
@@ -59,3 +58,11 @@ def test_the_old_hold_command_still_works_with_one_deprecation_line(tmp_path):
     assert runs["fmus.toolkit.model_exchange"].stderr == ""
     old = runs["fmus.native_variants"].stderr.splitlines()
     assert len(old) == 1 and "fmus.toolkit.model_exchange" in old[0] and "0.3.0" in old[0]
+
+
+def test_build_model_refuses_what_a_recipe_cannot_give_before_building(tmp_path):
+    with pytest.raises(ValueError, match="ToraPlant: a pythonfmu FMU is FMI 2.0 only, not 3.0"):
+        build.build_model("ToraPlant", tmp_path, version="3.0")
+    with pytest.raises(ValueError, match="ToraClosedLoop: a system FMU is built from its system"):
+        build.build_model("ToraClosedLoop", tmp_path)
+    assert not any(tmp_path.iterdir())
