@@ -21,8 +21,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..protocol import Connection
-from ..ssp import ComponentSpec, SystemSpec, fmu_connectors, write_ssp
-from .constants import DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, JACOBI_PARAMETER_SET
+from ..ssp import SystemSpec, write_ssp
+from .application_system import application_system, jacobi_set
+from .constants import JACOBI_PARAMETER_SET
 
 __all__ = [
     "CHANNELS",
@@ -64,7 +65,7 @@ def delay_set_name(delay: int, jacobi: bool = False) -> str:
 
 def parameter_sets() -> dict[str, dict[str, dict[str, object]]]:
     """jacobi, and per delay d: the sensor's delay on every channel with the response_delay that pairs it."""
-    sets: dict[str, dict[str, dict[str, object]]] = {JACOBI_PARAMETER_SET: {"controller": {"response_delay": 1}}}
+    sets: dict[str, dict[str, dict[str, object]]] = {JACOBI_PARAMETER_SET: jacobi_set()}
     for delay in SENSOR_DELAYS:
         sensor = {f"delay_{name}": delay for name in CHANNELS}
         for jacobi in (False, True):
@@ -75,18 +76,7 @@ def parameter_sets() -> dict[str, dict[str, dict[str, object]]]:
 
 def sensed_system_spec(name: str, fmus: dict[str, Path], instance_of_model: dict[str, str]) -> SystemSpec:
     """The sensed loop of these FMUs with the default experiment and the parameter sets."""
-    from fmpy import read_model_description
-
-    connections = sensed_connections()
-    components = []
-    for model, instance in instance_of_model.items():
-        description = read_model_description(fmus[model], validate=False)
-        inputs = [c.target_variable for c in connections if c.target_instance == instance]
-        components.append(ComponentSpec(instance, fmus[model],
-                                        connectors=fmu_connectors(description.modelVariables, inputs)))
-    return SystemSpec(name, components, connections, step_size=DEFAULT_STEP_SIZE, start_time=0.0,
-                      stop_time=DEFAULT_STOP_TIME, parameter_sets=parameter_sets(),
-                      default_parameter_set=JACOBI_PARAMETER_SET)
+    return application_system(name, fmus, instance_of_model, sensed_connections(), parameter_sets())
 
 
 def write_sensed_systems(folder: Path, fmus: dict[str, Path]) -> list[Path]:

@@ -10,19 +10,16 @@ from pathlib import Path
 from typing import Iterator
 
 from ..protocol import Connection
-from ..ssp import ComponentSpec, SystemSpec, fmu_connectors, write_ssp
+from ..ssp import SystemSpec, write_ssp
 from ..tempfolders import make_temp_folder, private_temp_root, remove_tree, signals_deferred, sweep_up
+from .application_system import application_system, jacobi_set
 from .constants import (
     AXES,
     DEFAULT_BUILD_DIR,
-    DEFAULT_STEP_SIZE,
-    DEFAULT_STOP_TIME,
-    GENERATION_TOOL,
     INSTANCE_OF_MODEL,
     JACOBI_PARAMETER_SET,
     NATIVE_INSTANCE_OF_MODEL,
     NATIVE_SYSTEM_FILE,
-    PARAMETER_SET_ANNOTATION,
     SYSTEM_FILE,
 )
 
@@ -161,30 +158,8 @@ def write_closed_loop(path: Path, name: str, fmus: dict[str, Path], instance_of_
 
 def closed_loop_system(name: str, fmus: dict[str, Path], instance_of_model: dict[str, str]) -> SystemSpec:
     """The closed loop of these FMUs with the default experiment and the Jacobi parameter set."""
-    from fmpy import read_model_description
-
-    connections = closed_loop_connections()
-    components = []
-    for model, instance in instance_of_model.items():
-        description = read_model_description(fmus[model], validate=False)
-        inputs = [c.target_variable for c in connections if c.target_instance == instance]
-        components.append(ComponentSpec(instance, fmus[model], connectors=fmu_connectors(description.modelVariables, inputs)))
-    system = SystemSpec(
-        name,
-        components,
-        connections,
-        step_size=DEFAULT_STEP_SIZE,
-        start_time=0.0,
-        stop_time=DEFAULT_STOP_TIME,
-        parameter_sets={JACOBI_PARAMETER_SET: {"controller": {"response_delay": 1}}},
-        # libcosim applies each component's first parameter set and cannot choose one;
-        # its fixed-step algorithm is Jacobi, so that set is the Jacobi pairing.  Ecos
-        # and our master apply it only when asked by name (docs/other-tools.md).
-        default_parameter_set=JACOBI_PARAMETER_SET,
-        generation_tool=GENERATION_TOOL,
-        parameter_set_annotation=PARAMETER_SET_ANNOTATION,
-    )
-    return system
+    return application_system(name, fmus, instance_of_model, closed_loop_connections(),
+                              {JACOBI_PARAMETER_SET: jacobi_set()})
 
 
 #: ``--system native``: the all-native system (both FMUs in C) of the user cache.

@@ -46,6 +46,21 @@ def test_a_zero_noise_sensor_gives_the_two_fmu_loop_bit_for_bit(built, algorithm
     assert sensed["controller.adaptivity_on"].sum() > 100 and np.abs(sensed["controller.Q1"]).max() > 1.0
 
 
+def test_every_system_file_is_written_as_the_applications(built):
+    """One shape for the closed loops and the sensed loops (orchestrator/tora/application_system.py):
+    the same generation tool and parameter-set annotation in each SystemStructure.ssd."""
+    import zipfile
+
+    from orchestrator.tora.constants import GENERATION_TOOL, PARAMETER_SET_ANNOTATION
+
+    files = sorted(built.glob("*.ssp")) + sorted((built / "fmi3").glob("*.ssp"))
+    assert {SENSED_SYSTEM_FILE, NATIVE_SENSED_SYSTEM_FILE, "ToraClosedLoop.ssp"} <= {f.name for f in files}
+    for file in files:
+        ssd = zipfile.ZipFile(file).read("SystemStructure.ssd").decode()
+        assert f'generationTool="{GENERATION_TOOL}"' in ssd, file.name
+        assert f'type="{PARAMETER_SET_ANNOTATION}"' in ssd, file.name
+
+
 def test_only_the_sensor_declares_feedthrough(built):
     for fmu in sorted(built.glob("*.fmu")) + sorted((built / "fmi3").glob("*.fmu")):
         expected = fmu.stem.startswith("ToraSensor")
