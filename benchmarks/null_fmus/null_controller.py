@@ -3,7 +3,7 @@
 9 Real inputs (q1 q2 q3 dq1 dq2 dq3 ddq1 ddq2 ddq3) and 8 outputs (Q1, active_axis
 Integer, adaptivity_on Boolean, qN1 qN2 qN3 ddq_des ddq_deformed), in the real
 controller's order; do_step returns True at once.  Built with plain `pythonfmu build`
-by benchmarks/null_fmus/build.py.
+by benchmarks/run.py.
 """
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real

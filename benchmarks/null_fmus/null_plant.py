@@ -2,7 +2,7 @@
 
 3 Real inputs (Q1 Q2 Q3) and 9 Real outputs (q1 q2 q3 dq1 dq2 dq3 ddq1 ddq2 ddq3);
 do_step returns True at once.  Built with plain `pythonfmu build` by
-benchmarks/null_fmus/build.py.
+benchmarks/run.py.
 """
 
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
