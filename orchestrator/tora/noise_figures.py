@@ -154,7 +154,9 @@ def study_markdown(claim: dict, metrics: dict, scenario: str, stop_time: float) 
         lines.append(row(f"{response} (no remedy)", data))
     for remedy, data in measured["remedies"].items():
         best = " **(best)**" if remedy == measured["best_remedy"] else ""
-        lines.append(row(f"measured + {remedy}{best}: {data['description']}", data))
+        settings = metrics["remedies"].get(remedy, {}).get("settings", {})
+        values = ", ".join(f"{name} = {value:g}" for name, value in settings.items())
+        lines.append(row(f"measured + {remedy}{best}: {data['description']}" + (f" ({values})" if values else ""), data))
     lines += ["", "'below the grid': the advantage is lost already at the smallest σ; 'never': adaptive is not "
               "worse at any σ of the grid; 'lost at': the next σ of the grid, where the advantage is gone (the "
               "threshold lies between the two).", "", "The issue's expectations:", ""]

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import time as clock
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 from ..protocol import MasterError
 from .claims import TEN
@@ -40,8 +40,8 @@ from .system import resolve_system
 
 __all__ = [
     "DEFAULT_SEEDS", "DEFAULT_SIGMAS", "REMEDIES", "RESPONSES", "STUDY_SCENARIO", "STUDY_STOP_TIME",
-    "noise_claim", "noise_parameters", "robustness_study", "robustness_study_and_report", "sigma_list",
-    "study_point",
+    "noise_claim", "noise_parameters", "remedy_settings", "robustness_study", "robustness_study_and_report",
+    "sigma_list", "study_point",
 ]
 
 STUDY_SCENARIO = "near-consistent"
@@ -55,19 +55,33 @@ RESPONSES = {
     "measured": "measured acceleration (noise sigma on ddq1..3)",
     "velocity": "backward difference of the measured velocity (noise sigma h/sqrt(2) on dq1..3)",
 }
-#: Remedies, tried on the ``measured`` response: name -> (what it is, controller/sensor settings).
-REMEDIES: dict[str, tuple[str, dict[str, object]]] = {
-    "low_pass_matched": ("sensor low-pass tau = 2 ms on ddq1..3, controller.response_delay = 2 (its lag)",
-                         {**{f"sensor.tau_ddq{axis}": 0.002 for axis in AXES}, "controller.response_delay": 2}),
-    "low_pass": ("sensor low-pass tau = 2 ms on ddq1..3, response_delay left at 0",
-                 {f"sensor.tau_ddq{axis}": 0.002 for axis in AXES}),
-    "smaller_Ac": ("Ac of every axis / 4 (Ac = -0.1875, -0.5, -0.5)",
-                   {"controller.Ac1": -0.1875, "controller.Ac2": -0.5, "controller.Ac3": -0.5}),
-    "much_smaller_Ac": ("Ac of every axis / 10 (Ac = -0.075, -0.2, -0.2)",
-                        {"controller.Ac1": -0.075, "controller.Ac2": -0.2, "controller.Ac3": -0.2}),
-    "longer_tau_na": ("tau_NA = 50 ms instead of 5 ms", {"controller.tau_na": 0.05}),
+#: The remedies' sensor low-pass, in communication steps: its lag, which the matched
+#: remedy adds to the controller's response_delay.
+LOW_PASS_STEPS = 2
+#: Remedies, tried on the ``measured`` response: name -> (what it is, its settings from the
+#: values the study's runs start with, instance -> parameter -> value).  Each is relative to
+#: those values (the system's, the scenario's and the user's), never to the FMUs' defaults.
+REMEDIES: dict[str, tuple[str, Callable[[Mapping[str, Mapping[str, object]]], dict[str, object]]]] = {
+    "low_pass_matched": (f"sensor low-pass tau = {LOW_PASS_STEPS} steps on ddq1..3, controller.response_delay "
+                         f"+ {LOW_PASS_STEPS} (its lag)",
+                         lambda start: {**{f"sensor.tau_ddq{axis}": LOW_PASS_STEPS * DEFAULT_STEP_SIZE for axis in AXES},
+                                        "controller.response_delay":
+                                            int(start["controller"]["response_delay"]) + LOW_PASS_STEPS}),
+    "low_pass": (f"sensor low-pass tau = {LOW_PASS_STEPS} steps on ddq1..3, response_delay unchanged",
+                 lambda start: {f"sensor.tau_ddq{axis}": LOW_PASS_STEPS * DEFAULT_STEP_SIZE for axis in AXES}),
+    "smaller_Ac": ("Ac of every axis / 4",
+                   lambda start: {f"controller.Ac{axis}": start["controller"][f"Ac{axis}"] / 4 for axis in AXES}),
+    "much_smaller_Ac": ("Ac of every axis / 10",
+                        lambda start: {f"controller.Ac{axis}": start["controller"][f"Ac{axis}"] / 10 for axis in AXES}),
+    "longer_tau_na": ("tau_NA x 10", lambda start: {"controller.tau_na": start["controller"]["tau_na"] * 10}),
 }
 BASELINE = "none"
+
+
+def remedy_settings(remedy: str, start: Mapping[str, Mapping[str, object]]) -> dict[str, object]:
+    """The settings of one remedy ("instance.parameter" -> value) for runs that start with
+    ``start`` (instance -> parameter -> value, orchestrator.tora.provenance.resolved_parameters)."""
+    return REMEDIES[remedy][1](start)
 
 
 def sigma_list(text: str) -> list[float]:
@@ -124,8 +138,9 @@ def study_point(task: Mapping[str, object]) -> dict:
 
 
 def study_tasks(system: Path, sigmas: Sequence[float], seeds: int, stop_time: float,
-                base: Mapping[str, object], remedies: Sequence[str]) -> list[dict]:
-    """Every run: both responses x both modes x sigma x seed, then each remedy's adaptive runs."""
+                base: Mapping[str, object], remedies: Mapping[str, Mapping[str, object]]) -> list[dict]:
+    """Every run: both responses x both modes x sigma x seed, then each remedy's adaptive
+    runs (``remedies``: name -> its settings)."""
     tasks = []
 
     def add(remedy: str, response: str, mode: str, extra: Mapping[str, object]) -> None:
@@ -140,8 +155,8 @@ def study_tasks(system: Path, sigmas: Sequence[float], seeds: int, stop_time: fl
     for response in RESPONSES:
         for mode in MODES:
             add(BASELINE, response, mode, {})
-    for remedy in remedies:
-        add(remedy, "measured", "adaptive", REMEDIES[remedy][1])
+    for remedy, settings in remedies.items():
+        add(remedy, "measured", "adaptive", settings)
     return tasks
 
 
@@ -308,7 +323,7 @@ def robustness_study(
 
     import pandas as pd
 
-    from .provenance import provenance
+    from .provenance import provenance, resolved_parameters
     from .sweep.cluster import Cluster
 
     system = resolve_system("sensed-native" if system is None else system).resolve()
@@ -323,7 +338,9 @@ def robustness_study(
         raise MasterError(f"unknown remedy {unknown[0]!r}: choose from {', '.join(REMEDIES)}")
     stop = STUDY_STOP_TIME if stop_time is None else stop_time
     base = {**scenario_named(scenario).overrides, **(parameters or {})}
-    tasks = study_tasks(system, sigmas, seeds, stop, base, chosen)
+    start = resolved_parameters(system, base)
+    settings = {name: remedy_settings(name, start) for name in chosen}
+    tasks = study_tasks(system, sigmas, seeds, stop, base, settings)
     folder = Path(out_dir) / OUT_FOLDER
     stems = ("noise_tracking", "noise_remedies")
     stale = [folder / name for name in ("noise_study.csv", "metrics.json", "summary.md")]
@@ -349,7 +366,7 @@ def robustness_study(
             "runs": {"total": len(frame), "failed": int((frame["status"] != "ok").sum()), "seeds": seeds,
                      "sigmas": sigmas, "wall_time_s": wall},
             "responses": RESPONSES,
-            "remedies": {name: REMEDIES[name][0] for name in chosen},
+            "remedies": {name: {"description": REMEDIES[name][0], "settings": settings[name]} for name in chosen},
             "provenance": provenance(system, scenario=scenario, step_size=DEFAULT_STEP_SIZE, stop_time=stop,
                                      algorithm="gauss-seidel", parameters=base),
             "figures": [str(path) for path in files],

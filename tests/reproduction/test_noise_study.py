@@ -59,4 +59,8 @@ def test_a_short_study_on_dask_writes_the_claim_the_figures_and_the_rows(built, 
         assert (folder / name).stat().st_size > 1000, name
     summary = (folder / "summary.md").read_text()
     assert "smaller_Ac" in summary and REMEDIES["smaller_Ac"][0] in summary
+    # the remedy is relative to what the runs start with: here the FMU's Ac, read from the system
+    assert metrics["remedies"]["smaller_Ac"]["settings"] == {"controller.Ac1": -0.1875, "controller.Ac2": -0.5,
+                                                             "controller.Ac3": -0.5}
+    assert "controller.Ac1 = -0.1875" in summary
     assert not (folder / "INCOMPLETE").exists()

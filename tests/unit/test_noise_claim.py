@@ -72,3 +72,20 @@ def test_the_velocity_response_gets_the_same_acceleration_equivalent_sigma():
     assert noise_parameters("measured", 0.5) == {"sensor.sigma_ddq1": 0.5, "sensor.sigma_ddq2": 0.5,
                                                  "sensor.sigma_ddq3": 0.5}
     assert sigma_list("0.001, 1") == [0.001, 1.0]
+
+
+def test_each_remedy_is_relative_to_the_values_the_runs_start_with():
+    """Not to the FMUs' defaults: a user's Ac, tau_NA and response_delay are scaled or raised."""
+    from orchestrator.tora.noise_study import REMEDIES, remedy_settings
+
+    start = {"controller": {"Ac1": -1.5, "Ac2": -3.0, "Ac3": -0.5, "tau_na": 0.02, "response_delay": 1},
+             "sensor": {}, "plant": {}}
+    assert remedy_settings("smaller_Ac", start) == {"controller.Ac1": -0.375, "controller.Ac2": -0.75,
+                                                    "controller.Ac3": -0.125}
+    assert remedy_settings("much_smaller_Ac", start) == {"controller.Ac1": -0.15, "controller.Ac2": -0.3,
+                                                         "controller.Ac3": -0.05}
+    assert remedy_settings("longer_tau_na", start) == {"controller.tau_na": 0.2}
+    matched = remedy_settings("low_pass_matched", start)
+    assert matched["controller.response_delay"] == 3 and matched["sensor.tau_ddq1"] == pytest.approx(0.002)
+    assert "controller.response_delay" not in remedy_settings("low_pass", start)
+    assert set(REMEDIES) == {"low_pass_matched", "low_pass", "smaller_Ac", "much_smaller_Ac", "longer_tau_na"}
