@@ -5,20 +5,26 @@
   line, the band from the smallest to the largest seed's value shaded;
 * ``noise_remedies``: per axis the worst seed's slot-end ratio non-adaptive / adaptive
   (the 10x line marked) and the adaptive / non-adaptive whole-run RMS (1 marked)
-  against sigma, without and with each remedy.
+  against sigma, without and with each remedy;
+* ``noise_ac_map``: the sigma x Ac map, from the runs without a remedy and those that
+  divide every axis's Ac (noise_study.AC_DIVISORS): per cell the worst seed's slot-end
+  ratio non-adaptive / adaptive (smallest over the axes; the cells with >= 10x marked)
+  and the adaptive / non-adaptive whole-run RMS (median over the seeds, largest over
+  the axes; the cells where adaptive is worse marked).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 
 from .claims import TEN
 from .constants import AXES, UNITS
-from .style import COLUMN_WIDTH, FONT_SIZE, save
+from .style import COLUMN_WIDTH, FONT_SIZE, new_figure, save
 
-__all__ = ["draw_study", "study_markdown"]
+__all__ = ["ac_map", "draw_study", "study_markdown"]
 
 COLOURS = {"non_adaptive": "0.45", "adaptive": "tab:blue"}
 STYLES = {"measured": "-", "velocity": "--"}
@@ -60,10 +66,13 @@ def _spread(frame, column: str):
             grouped.min().to_numpy(), grouped.max().to_numpy())
 
 
-def draw_study(frame, folder: Path) -> list[Path]:
-    """Both figures into ``folder``; returns their files."""
+def draw_study(frame, folder: Path, ac_divisors: Mapping[str, int]) -> list[Path]:
+    """The figures into ``folder`` (the map from the remedies named in ``ac_divisors``:
+    name -> what they divide Ac by); returns their files."""
     ok = frame[frame["status"] == "ok"]
-    return _draw_tracking(ok, Path(folder) / "noise_tracking") + _draw_remedies(ok, Path(folder) / "noise_remedies")
+    folder = Path(folder)
+    return (_draw_tracking(ok, folder / "noise_tracking") + _draw_remedies(ok, folder / "noise_remedies")
+            + _draw_ac_map(ok, folder / "noise_ac_map", ac_divisors))
 
 
 def _draw_tracking(ok, stem: Path) -> list[Path]:
@@ -115,6 +124,57 @@ def _draw_remedies(ok, stem: Path) -> list[Path]:
             ax.set_ylabel(label)
         axes[1][column].set_xlabel("σ of the measured acceleration [rad/s²]")
     axes[0][0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.12), ncol=6, frameon=False)
+    return save(figure, stem)
+
+
+def ac_map(ok, ac_divisors: Mapping[str, int]) -> tuple[list[float], list[int], np.ndarray, np.ndarray]:
+    """The sigma x Ac map of the ok rows: sigmas, Ac divisors (1: no remedy) and two
+    matrices (divisor x sigma): the worst seed's slot-end ratio non-adaptive / adaptive,
+    smallest over the axes, and the median adaptive / non-adaptive RMS, largest over the
+    axes (NaN where a cell has no runs)."""
+    reference = ok[(ok["remedy"] == "none") & (ok["response"] == "measured") & (ok["mode"] == "non_adaptive")]
+    rows = {1: "none", **{divisor: name for name, divisor in sorted(ac_divisors.items(), key=lambda item: item[1])
+                          if name in set(ok["remedy"])}}
+    sigmas = sorted(float(s) for s in reference["sigma"].unique())
+    ratio = np.full((len(rows), len(sigmas)), np.nan)
+    rms = np.full_like(ratio, np.nan)
+    for i, remedy in enumerate(rows.values()):
+        adaptive = ok[(ok["remedy"] == remedy) & (ok["response"] == "measured") & (ok["mode"] == "adaptive")]
+        paired = reference.merge(adaptive, on=["sigma", "seed"], suffixes=("_na", "_ad"))
+        for sigma, cell in paired.groupby("sigma"):
+            j = sigmas.index(float(sigma))
+            ratio[i, j] = min((cell[f"end_q{a}_na"] / cell[f"end_q{a}_ad"]).min() for a in AXES)
+            rms[i, j] = max(float(np.median(cell[f"rms_q{a}_ad"] / cell[f"rms_q{a}_na"])) for a in AXES)
+    return sigmas, list(rows), ratio, rms
+
+
+def _draw_ac_map(ok, stem: Path, ac_divisors: Mapping[str, int]) -> list[Path]:
+    from matplotlib.colors import LogNorm
+
+    sigmas, divisors, ratio, rms = ac_map(ok, ac_divisors)
+    if len(divisors) < 2 or not sigmas:
+        return []  # no Ac remedy in this study: no map
+    figure, axes = new_figure(2, 4.6, sharex=True)
+    figure.set_size_inches(1.3 * COLUMN_WIDTH, 4.6)
+    figure.subplots_adjust(left=0.15, right=0.84, top=0.95, bottom=0.14, hspace=0.16)
+    panels = ((axes[0], ratio, "slot-end |e| non-ad. / ad.", "viridis", lambda v: v >= TEN, f"≥{TEN:g}"),
+              (axes[1], rms, "RMS ad. / non-ad.", "magma_r", lambda v: v > 1.0, "worse"))
+    for ax, matrix, label, cmap, marked, mark in panels:
+        finite = matrix[np.isfinite(matrix) & (matrix > 0)]
+        norm = LogNorm(vmin=finite.min(), vmax=max(finite.max(), finite.min() * 1.01)) if finite.size else None
+        mesh = ax.pcolormesh(np.arange(len(sigmas) + 1), np.arange(len(divisors) + 1), np.ma.masked_invalid(matrix),
+                             cmap=cmap, norm=norm)
+        figure.colorbar(mesh, ax=ax, label=label, fraction=0.07, pad=0.03)
+        for (i, j), value in np.ndenumerate(matrix):
+            if np.isfinite(value) and value > 0 and marked(value):
+                red, green, blue, _ = mesh.cmap(mesh.norm(value))
+                ink = "black" if 0.299 * red + 0.587 * green + 0.114 * blue > 0.5 else "white"
+                ax.text(j + 0.5, i + 0.5, mark, ha="center", va="center", fontsize=FONT_SIZE - 3, color=ink)
+        ax.set_yticks(np.arange(len(divisors)) + 0.5, ["Ac" if d == 1 else f"Ac / {d}" for d in divisors])
+    axes[0].set_title(f"worst seed and axis; ≥{TEN:g}: the adaptive advantage kept", fontsize=FONT_SIZE - 1)
+    axes[1].set_title("median seed, worst axis; worse: adaptive worse than none", fontsize=FONT_SIZE - 1)
+    axes[-1].set_xticks(np.arange(len(sigmas)) + 0.5, [f"{s:.2g}" for s in sigmas], rotation=90)
+    axes[-1].set_xlabel("σ of the measured acceleration [rad/s²]")
     return save(figure, stem)
 
 

@@ -16,6 +16,8 @@ the response:
 Then the remedies a control engineer would try (:data:`REMEDIES`), adaptive runs of
 the ``measured`` response over the same grid (the non-adaptive runs do not depend on
 them: a non-adaptive controller reads no acceleration and has no Ac, tau_NA or pairing).
+The remedies that divide every axis's Ac (:data:`AC_DIVISORS`) give, with the runs
+without a remedy, the sigma x Ac map (noise_figures.py: ``noise_ac_map``).
 
 Per run: per axis the largest |e_i| at the end of its slots and the whole-run RMS of
 e_i (orchestrator/tora/metrics.py), of the plant's true coordinates.  The claim
@@ -40,7 +42,7 @@ from .system import resolve_system
 
 __all__ = [
     "DEFAULT_SEEDS", "DEFAULT_SIGMAS", "REMEDIES", "RESPONSES", "STUDY_SCENARIO", "STUDY_STOP_TIME",
-    "noise_claim", "noise_parameters", "remedy_settings", "robustness_study", "robustness_study_and_report",
+    "AC_DIVISORS", "noise_claim", "noise_parameters", "remedy_settings", "robustness_study", "robustness_study_and_report",
     "sigma_list", "study_point",
 ]
 
@@ -58,21 +60,35 @@ RESPONSES = {
 #: The remedies' sensor low-pass, in communication steps: its lag, which the matched
 #: remedy adds to the controller's response_delay.
 LOW_PASS_STEPS = 2
-#: Remedies, tried on the ``measured`` response: name -> (what it is, its settings from the
-#: values the study's runs start with, instance -> parameter -> value).  Each is relative to
-#: those values (the system's, the scenario's and the user's), never to the FMUs' defaults.
-REMEDIES: dict[str, tuple[str, Callable[[Mapping[str, Mapping[str, object]]], dict[str, object]]]] = {
+#: The remedies that divide every axis's Ac by a number: name -> that number (the sigma x
+#: Ac map's rows, with 1 for the runs without a remedy).
+AC_DIVISORS = {f"Ac_over_{divisor}": divisor for divisor in (2, 4, 10, 20)}
+#: One remedy's settings from the values its runs start with (instance -> parameter -> value).
+Settings = Callable[[Mapping[str, Mapping[str, object]]], dict[str, object]]
+
+
+def _divided_ac(divisor: int) -> Settings:
+    return lambda start: {f"controller.Ac{axis}": start["controller"][f"Ac{axis}"] / divisor for axis in AXES}
+
+
+def _low_pass(matched: bool) -> Settings:
+    def settings(start):
+        low_pass = {f"sensor.tau_ddq{axis}": LOW_PASS_STEPS * DEFAULT_STEP_SIZE for axis in AXES}
+        if matched:
+            low_pass["controller.response_delay"] = int(start["controller"]["response_delay"]) + LOW_PASS_STEPS
+        return low_pass
+    return settings
+
+
+#: Remedies, tried on the ``measured`` response: name -> (what it is, its settings).  Each
+#: is relative to the values the study's runs start with (the system's, the scenario's
+#: and the user's), never to the FMUs' defaults.
+REMEDIES: dict[str, tuple[str, Settings]] = {
     "low_pass_matched": (f"sensor low-pass tau = {LOW_PASS_STEPS} steps on ddq1..3, controller.response_delay "
-                         f"+ {LOW_PASS_STEPS} (its lag)",
-                         lambda start: {**{f"sensor.tau_ddq{axis}": LOW_PASS_STEPS * DEFAULT_STEP_SIZE for axis in AXES},
-                                        "controller.response_delay":
-                                            int(start["controller"]["response_delay"]) + LOW_PASS_STEPS}),
+                         f"+ {LOW_PASS_STEPS} (its lag)", _low_pass(matched=True)),
     "low_pass": (f"sensor low-pass tau = {LOW_PASS_STEPS} steps on ddq1..3, response_delay unchanged",
-                 lambda start: {f"sensor.tau_ddq{axis}": LOW_PASS_STEPS * DEFAULT_STEP_SIZE for axis in AXES}),
-    "smaller_Ac": ("Ac of every axis / 4",
-                   lambda start: {f"controller.Ac{axis}": start["controller"][f"Ac{axis}"] / 4 for axis in AXES}),
-    "much_smaller_Ac": ("Ac of every axis / 10",
-                        lambda start: {f"controller.Ac{axis}": start["controller"][f"Ac{axis}"] / 10 for axis in AXES}),
+                 _low_pass(matched=False)),
+    **{name: (f"Ac of every axis / {divisor}", _divided_ac(divisor)) for name, divisor in AC_DIVISORS.items()},
     "longer_tau_na": ("tau_NA x 10", lambda start: {"controller.tau_na": start["controller"]["tau_na"] * 10}),
 }
 BASELINE = "none"
@@ -109,6 +125,7 @@ def study_point(task: Mapping[str, object]) -> dict:
     """One run (on a worker): per axis the largest slot-end |e| and the whole-run RMS; never raises."""
     import logging
 
+    from ..fmu_slave import LOG as FMU_LOG
     from .api import simulate
     from .metrics import axis_metrics, cycle_table
     from .sweep.worker import one_line
@@ -117,7 +134,7 @@ def study_point(task: Mapping[str, object]) -> dict:
     row: dict[str, object] = {key: task[key] for key in ("remedy", "response", "mode", "sigma", "seed")}
     # A diverging run (a remedy that destabilizes the loop) would print the controller's
     # saturation warning once per run; its rows show the divergence.
-    quiet = logging.getLogger("tora_cosim.fmu")
+    quiet = FMU_LOG
     level = quiet.level
     quiet.setLevel(logging.ERROR)
     try:
@@ -342,7 +359,7 @@ def robustness_study(
     settings = {name: remedy_settings(name, start) for name in chosen}
     tasks = study_tasks(system, sigmas, seeds, stop, base, settings)
     folder = Path(out_dir) / OUT_FOLDER
-    stems = ("noise_tracking", "noise_remedies")
+    stems = ("noise_tracking", "noise_remedies", "noise_ac_map")
     stale = [folder / name for name in ("noise_study.csv", "metrics.json", "summary.md")]
     stale += [folder / f"{stem}.{extension}" for stem in stems for extension in FORMATS]
     began = clock.perf_counter()
@@ -359,7 +376,7 @@ def robustness_study(
         claim = noise_claim(frame, sigmas)
         from .noise_figures import draw_study, study_markdown
 
-        files = draw_study(frame, folder)
+        files = draw_study(frame, folder, AC_DIVISORS)
         wall = clock.perf_counter() - began
         metrics = {
             "claims": [claim],

@@ -35,11 +35,11 @@ def client():
 
 def test_a_short_study_on_dask_writes_the_claim_the_figures_and_the_rows(built, client, tmp_path):
     result = robustness_study(tmp_path, system=built / NATIVE_SENSED_SYSTEM_FILE, sigmas=[0.01, 1.0], seeds=2,
-                              stop_time=6.0, remedies=["smaller_Ac"], client=client)
+                              stop_time=6.0, remedies=["Ac_over_4"], client=client)
     folder = tmp_path / "robustness"
     rows = pd.read_csv(folder / "noise_study.csv")
     assert len(rows) == 2 * 2 * 2 * 2 + 2 * 2 and set(rows["status"]) == {"ok"}
-    assert set(rows["remedy"]) == {"none", "smaller_Ac"} and set(rows["seed"]) == {0, 1}
+    assert set(rows["remedy"]) == {"none", "Ac_over_4"} and set(rows["seed"]) == {0, 1}
     # the seeds differ (noise), non-adaptive runs of the measured response do not (no acceleration read)
     noisy = rows[(rows["mode"] == "adaptive") & (rows["remedy"] == "none") & (rows["sigma"] == 1.0)]
     assert noisy.groupby("response")["rms_q1"].nunique().min() == 2
@@ -55,12 +55,33 @@ def test_a_short_study_on_dask_writes_the_claim_the_figures_and_the_rows(built, 
     assert provenance["scenario"] == "near-consistent" and provenance["stop_time"] == 6.0
     assert [fmu["model"] for fmu in provenance["fmus"]] == ["SsgfptControllerNative", "ToraPlantNative",
                                                             "ToraSensorNative"]
-    for name in ("noise_tracking.png", "noise_tracking.pdf", "noise_remedies.png", "summary.md"):
+    for name in ("noise_tracking.png", "noise_tracking.pdf", "noise_remedies.png", "noise_ac_map.png", "summary.md"):
         assert (folder / name).stat().st_size > 1000, name
     summary = (folder / "summary.md").read_text()
-    assert "smaller_Ac" in summary and REMEDIES["smaller_Ac"][0] in summary
+    assert "Ac_over_4" in summary and REMEDIES["Ac_over_4"][0] in summary
     # the remedy is relative to what the runs start with: here the FMU's Ac, read from the system
-    assert metrics["remedies"]["smaller_Ac"]["settings"] == {"controller.Ac1": -0.1875, "controller.Ac2": -0.5,
+    assert metrics["remedies"]["Ac_over_4"]["settings"] == {"controller.Ac1": -0.1875, "controller.Ac2": -0.5,
                                                              "controller.Ac3": -0.5}
     assert "controller.Ac1 = -0.1875" in summary
     assert not (folder / "INCOMPLETE").exists()
+
+
+def test_a_diverging_remedy_run_logs_no_saturation_warning(built, caplog):
+    """Its rows show the divergence; the FMU log stays quiet below errors (the core's FMU
+    logger, orchestrator.fmu_slave, which the study once named by an old name and missed)."""
+    import logging
+
+    from orchestrator.tora.noise_study import noise_parameters, remedy_settings, study_point
+    from orchestrator.tora.provenance import resolved_parameters
+    from orchestrator.tora.scenarios import scenario_named
+
+    system = built / NATIVE_SENSED_SYSTEM_FILE
+    base = dict(scenario_named("near-consistent").overrides)
+    parameters = {**base, **noise_parameters("measured", 0.01),
+                  **remedy_settings("low_pass_matched", resolved_parameters(system, base)), "controller.adaptive": True}
+    with caplog.at_level(logging.WARNING):
+        row = study_point({"remedy": "low_pass_matched", "response": "measured", "mode": "adaptive", "sigma": 0.01,
+                           "seed": 0, "system": str(system), "stop_time": 6.0, "step_size": 0.001,
+                           "parameters": parameters})
+    assert row["status"] == "ok" and row["rms_q1"] > 1.0, row  # it diverged
+    assert not [r for r in caplog.records if "saturated" in r.getMessage()], caplog.text
