@@ -14,6 +14,7 @@ import pytest
 
 from fmus.build import FMU_FOLDER
 from fmus.toolkit.reference_sets import REFERENCE_LAYER, reference_files
+from orchestrator.compilers import HOST_PLATFORM
 from orchestrator.tora.cli import main
 from orchestrator.tora.constants import MODES
 from orchestrator.tora.references import (
@@ -117,7 +118,9 @@ def test_build_writes_a_cross_check_repository_fmpy_finds_valid(tmp_path):
     from fmpy.cross_check.validate_vendor_repo import validate_repo
 
     repository = tmp_path / "xc"
-    assert main(["build", "--out", str(tmp_path / "build"), "--cross-check", str(repository)]) == 0
+    # host binaries only: the repository is checked on this host (cross binaries: tests/fmu/test_platforms.py)
+    assert main(["build", "--out", str(tmp_path / "build"), "--cross-check", str(repository),
+                 "--platforms", HOST_PLATFORM.tuple]) == 0
     fmu_count, result_count, problems = validate_repo(str(repository))
     # the sensors' sets need start values, which cross-check tools do not set: they stay out
     checked = [model for model in REFERENCE_MODELS if not model.parameters]

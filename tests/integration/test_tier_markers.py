@@ -21,5 +21,6 @@ def test_the_fast_loop_is_the_unit_folder_and_the_other_folders_are_marked():
 
     fast = collected("-m", "not integration")
     assert fast and all(path.startswith("tests/unit/") for path in fast), sorted(fast)
-    assert fast == collected("tests/unit")
+    # every test file of the unit folder (the folder's own files: one collection fewer)
+    assert fast == {path.relative_to(ROOT).as_posix() for path in (ROOT / "tests" / "unit").glob("test_*.py")}
     assert all(path.startswith("tests/third_party/") for path in collected("-m", "third_party"))

@@ -17,14 +17,20 @@ import pytest
 
 from fmus.build import FMU_FOLDER
 from fmus.toolkit.reference_sets import REFERENCE_LAYER, REFERENCES_FOLDER, reference_files
+from orchestrator.compilers import HOST_PLATFORM
 
 CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
 
 
+#: The builds here are about locks, stops and what is left, not cross compilers (those:
+#: tests/integration/test_cli.py, tests/fmu/test_platforms.py): host binaries only, half the time.
+HOST_ONLY = ("--platforms", HOST_PLATFORM.tuple)
+
+
 def _start_build(out: Path, scratch: Path) -> subprocess.Popen:
     scratch.mkdir(exist_ok=True)
-    return subprocess.Popen([*CLI, "build", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=os.environ | {"TMPDIR": str(scratch)})
+    return subprocess.Popen([*CLI, "build", "--out", str(out), *HOST_ONLY], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=os.environ | {"TMPDIR": str(scratch)})
 
 
 def _assert_complete(fmu: Path) -> None:
@@ -110,7 +116,7 @@ def test_a_build_stopped_while_waiting_for_another_one_leaves_the_folder_to_it(t
         time.sleep(0.005)
     (tmp_path / "scratch2").mkdir()
     with open(tmp_path / "second.err", "w") as errors:
-        second = subprocess.Popen([*CLI, "build", "--out", str(out)], stdout=subprocess.DEVNULL, stderr=errors,
+        second = subprocess.Popen([*CLI, "build", "--out", str(out), *HOST_ONLY], stdout=subprocess.DEVNULL, stderr=errors,
                                   env=os.environ | {"TMPDIR": str(tmp_path / "scratch2")})
     message = f"another build is writing {out}: waiting for it"
     deadline = time.monotonic() + 60
