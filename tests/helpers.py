@@ -126,3 +126,23 @@ def loopback_dask_client(workers: int = 2):
     finally:
         dask_client.close(timeout=30)
         cluster.close(timeout=30)
+
+
+def serialized_states(execution) -> tuple[list[bytes], object]:
+    """Every slave's FMU state serialized, and the master's values: a point to come back to."""
+    blobs = []
+    for slave in execution.slaves:
+        handle = slave.get_state()
+        blobs.append(slave.serialize_state(handle))
+        slave.free_state(handle)
+    return blobs, execution.values.copy()
+
+
+def restore_serialized(execution, blobs: list[bytes], values, step_index: int) -> None:
+    """Go back to what :func:`serialized_states` saved at ``step_index``."""
+    for slave, blob in zip(execution.slaves, blobs):
+        handle = slave.deserialize_state(blob)
+        slave.set_state(handle)
+        slave.free_state(handle)
+    execution.step_index = step_index
+    execution.values[:] = values

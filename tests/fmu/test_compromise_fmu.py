@@ -19,6 +19,7 @@ from orchestrator.tora.comparison import VARIANTS, compare, compromise_fmu
 from orchestrator.tora.metrics import tracking_rms
 from orchestrator.tora.scenarios import OVERRIDES as SCENARIO_OVERRIDES
 from tests import oracle_compromise
+from tests.helpers import restore_serialized, serialized_states
 
 MODEL = "CompromiseController"
 #: Whole-run RMS error [q1 rad, q2 rad, q3 m] of the compromise controller, 30 s,
@@ -148,22 +149,12 @@ def test_saved_state_restores_exactly_and_survives_serialization(system_file, co
             execution.initialize()
             execution.run_until(500)
             saved = execution.checkpoint()
-            blobs = []
-            for slave in execution.slaves:
-                handle = slave.get_state()
-                blobs.append(slave.serialize_state(handle))
-                slave.free_state(handle)
-            values = execution.values.copy()
+            blobs, values = serialized_states(execution)
             execution.run_until(700)
             execution.restore(saved)
             execution.run_until(700)
             execution.release(saved)
-            for slave, blob in zip(execution.slaves, blobs):
-                handle = slave.deserialize_state(blob)
-                slave.set_state(handle)
-                slave.free_state(handle)
-            execution.step_index = 500
-            execution.values[:] = values
+            restore_serialized(execution, blobs, values, 500)
             execution.run_until(700)
     for step in range(501, 701):
         first, second, third = rows.rows[step]

@@ -5,6 +5,7 @@ import pytest
 from fmpy import read_model_description
 
 from orchestrator.api import open_execution, prepared_system
+from tests.helpers import restore_serialized, serialized_states
 
 
 class Rows:
@@ -55,19 +56,9 @@ def test_serialized_state_round_trip(system_file):
                             step_size=0.001, observers=[rows]) as execution:
             execution.initialize()
             execution.run_until(1_000)
-            blobs = []
-            for slave in execution.slaves:
-                handle = slave.get_state()
-                blobs.append(slave.serialize_state(handle))
-                slave.free_state(handle)
-            saved_values = execution.values.copy()
+            blobs, saved_values = serialized_states(execution)
             execution.run_until(1_500)
-            for slave, blob in zip(execution.slaves, blobs):
-                handle = slave.deserialize_state(blob)
-                slave.set_state(handle)
-                slave.free_state(handle)
-            execution.step_index = 1_000
-            execution.values[:] = saved_values
+            restore_serialized(execution, blobs, saved_values, 1_000)
             execution.run_until(1_500)
     for step in range(1_001, 1_501):
         first, second = rows.rows[step]

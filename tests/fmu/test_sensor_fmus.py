@@ -19,7 +19,7 @@ from fmpy.validation import validate_fmu
 
 from fmus.build import build_model
 from tests.helpers import c_compiler
-from tests.sensor_model import NAMES, Sensor, SensorParameters
+from tests.sensor_model import NAMES, Sensor, SensorParameters, run_sensor
 
 # Only a machine without a compiler skips; with one, a failing compile fails the tests.
 pytestmark = [pytest.mark.integration, pytest.mark.fmu_build,
@@ -123,13 +123,7 @@ def signal_rows(count: int, seed: int = 0) -> list[list[float]]:
 
 
 def model_rows(rows, values, h: float = 0.001) -> list[list[float]]:
-    sensor = Sensor(SensorParameters(**values))
-    out = []
-    for x in rows:
-        y = sensor.outputs(x)
-        sensor.commit(x, y, h)
-        out.append(y)
-    return out
+    return run_sensor(Sensor(SensorParameters(**values)), rows, h)
 
 
 @pytest.fixture(params=[PYTHON, NATIVE])

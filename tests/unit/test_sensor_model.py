@@ -9,7 +9,7 @@ import struct
 import numpy as np
 import pytest
 
-from tests.sensor_model import NAMES, Sensor, SensorParameters, model
+from tests.sensor_model import NAMES, Sensor, SensorParameters, model, run_sensor
 
 N_CHANNELS = len(NAMES)
 
@@ -22,16 +22,6 @@ def params(**values) -> SensorParameters:
     return SensorParameters(**values)
 
 
-def run(sensor: Sensor, rows, step: float = 0.001) -> list[list[float]]:
-    """Read the outputs at each point, then commit it (a master's get, then doStep)."""
-    out = []
-    for x in rows:
-        y = sensor.outputs(x)
-        sensor.commit(x, y, step)
-        out.append(y)
-    return out
-
-
 def test_the_channels_are_the_plants_outputs():
     from tests.plant import physics
 
@@ -42,7 +32,7 @@ def test_the_zero_sensor_is_the_identity_bit_for_bit():
     rng = np.random.default_rng(3)
     rows = [list(rng.normal(size=N_CHANNELS) * 10.0 ** rng.integers(-300, 300, size=N_CHANNELS)) for _ in range(200)]
     rows += [[-0.0] * N_CHANNELS, [0.0, -0.0, 5e-324, -5e-324, 1e308, -1e308, math.pi, -math.e, 1.0]]
-    out = run(Sensor(params()), rows)
+    out = run_sensor(Sensor(params()), rows)
     assert [bits(y) for y in out] == [bits(x) for x in rows]
 
 
@@ -111,7 +101,7 @@ def test_noise_statistics_over_a_million_samples_per_channel(seed):
         assert abs(values.std() - p.channel("sigma")[c]) <= 0.01 * p.channel("sigma")[c]
     # and the sensor adds exactly bias + sigma * z(seed, channel, n) to its input
     x = [0.0] * N_CHANNELS
-    for n, y in enumerate(run(sensor, [x] * 50)):
+    for n, y in enumerate(run_sensor(sensor, [x] * 50)):
         assert y == [b + s * model.standard_normal(model.stream_key(seed, c), n)
                      for c, (b, s) in enumerate(zip(p.channel("bias"), p.channel("sigma")))]
 
@@ -131,7 +121,7 @@ def test_quantization_is_exact_half_even_multiples_of_the_quantum():
     sensor = Sensor(params(quantum_q1=q, quantum_dq2=1.0, quantum_ddq3=1e-3))
     rows = [[v, 0.0, 0.0, 0.0, w, 0.0, 0.0, 0.0, v * 1e-3] for v, w in
             [(0.125, 0.5), (0.375, 1.5), (-0.125, -0.5), (-0.375, 2.5), (0.1, -0.3), (1.0, 7.49), (-0.01, -2.5)]]
-    out = run(sensor, rows)
+    out = run_sensor(sensor, rows)
     assert [y[0] for y in out] == [0.0, 0.5, -0.0, -0.5, 0.0, 1.0, -0.0]
     assert bits([out[2][0], out[6][0]]) == bits([-0.0, -0.0])  # the sign survives
     assert [y[4] for y in out] == [0.0, 2.0, -0.0, 2.0, -0.0, 7.0, -2.0]
@@ -152,7 +142,7 @@ def test_round_half_even_passes_non_finite_values_through():
 def test_delay_is_exact(delay):
     rng = np.random.default_rng(delay)
     rows = [list(rng.normal(size=N_CHANNELS)) for _ in range(delay + 40)]
-    out = run(Sensor(params(delay_dq1=delay, delay_q1=2)), rows)
+    out = run_sensor(Sensor(params(delay_dq1=delay, delay_q1=2)), rows)
     for n, y in enumerate(out):
         assert y[3] == rows[max(n - delay, 0)][3]  # before the first sample: x[0]
         assert y[0] == rows[max(n - 2, 0)][0]
@@ -163,7 +153,7 @@ def test_the_low_pass_follows_its_formula():
     tau, h = 0.02, 0.001
     rng = np.random.default_rng(5)
     rows = [list(rng.normal(size=N_CHANNELS)) for _ in range(300)]
-    out = run(Sensor(params(tau_ddq1=tau, bias_ddq1=0.5)), rows, step=h)
+    out = run_sensor(Sensor(params(tau_ddq1=tau, bias_ddq1=0.5)), rows, step=h)
     a = 1.0 - math.exp(-h / tau)
     y = rows[0][6] + 0.5
     assert out[0][6] == y
@@ -171,7 +161,7 @@ def test_the_low_pass_follows_its_formula():
         y = y + a * (rows[n][6] + 0.5 - y)
         assert out[n][6] == y
     # a step input reaches 1 - e^-1 of its height after tau
-    step_out = run(Sensor(params(tau_q2=tau)), [[0.0] * N_CHANNELS] + [[1.0] * N_CHANNELS] * 20, step=h)
+    step_out = run_sensor(Sensor(params(tau_q2=tau)), [[0.0] * N_CHANNELS] + [[1.0] * N_CHANNELS] * 20, step=h)
     assert step_out[20][1] == pytest.approx(1.0 - math.exp(-1.0), rel=1e-12)
 
 
@@ -197,7 +187,7 @@ def test_a_step_commits_the_last_read_not_the_inputs_set_after_it():
     for n in range(1, len(rows) - 1):
         sensor.advance(rows[n + 1], 0.001)
         read.append(sensor.read(rows[n + 1]))
-    assert bits(sum(read, [])) == bits(sum(run(Sensor(params(**values)), rows), []))
+    assert bits(sum(read, [])) == bits(sum(run_sensor(Sensor(params(**values)), rows), []))
     assert read[3][0] == rows[2][0] and read[3][3] == rows[1][3]  # whole steps: d = 1 and d = 2
 
 
@@ -214,7 +204,7 @@ def test_a_step_without_a_read_commits_the_inputs_set_and_a_read_again_replaces_
 def test_the_last_read_is_part_of_the_snapshot():
     p = params(delay_q1=2, tau_dq2=0.02)
     sensor = Sensor(p)
-    run(sensor, [[0.5] * N_CHANNELS] * 3)
+    run_sensor(sensor, [[0.5] * N_CHANNELS] * 3)
     sensor.read([1.5] * N_CHANNELS)
     copy = Sensor(p)
     copy.restore(sensor.snapshot())
@@ -227,13 +217,13 @@ def test_snapshot_and_restore_continue_the_same_stream():
     p = params(seed=9, sigma_q1=0.1, delay_q2=4, tau_ddq2=0.05, quantum_q3=1e-3, sigma_q3=1e-3)
     rng = np.random.default_rng(1)
     rows = [list(rng.normal(size=N_CHANNELS)) for _ in range(60)]
-    whole = run(Sensor(p), rows)
+    whole = run_sensor(Sensor(p), rows)
     first = Sensor(p)
-    run(first, rows[:25])
+    run_sensor(first, rows[:25])
     copy = Sensor(p)
     copy.restore(first.snapshot())
-    assert run(copy, rows[25:]) == whole[25:]
-    assert run(Sensor(p), rows) == whole  # same seed, same stream
+    assert run_sensor(copy, rows[25:]) == whole[25:]
+    assert run_sensor(Sensor(p), rows) == whole  # same seed, same stream
 
 
 @pytest.mark.parametrize(
