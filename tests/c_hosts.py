@@ -7,6 +7,8 @@ import importlib.util
 import shutil
 import stat
 import subprocess
+import sys
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -32,8 +34,20 @@ def run_host(host: Path, fmu: Path, folder: Path, sets: dict[str, float], gets: 
     arguments = [f"{vr[name]}={value!r}" for name, value in sets.items()] + [str(vr[name]) for name in gets]
     return subprocess.run(
         [str(host), str(library), guid, resources, str(STEPS), repr(STEP), *arguments],
-        env={} if env is None else env, capture_output=True, text=True, timeout=120,
+        env={**temporary_folder_environment(), **(env or {})}, capture_output=True, text=True, timeout=120,
     )
+
+
+def temporary_folder_environment() -> dict[str, str]:
+    """TMPDIR of the test session (tests/conftest.py), for a child started with an environment
+    of its own: what it leaves behind stays inside pytest's folder."""
+    return {"TMPDIR": tempfile.gettempdir()}
+
+
+def ecos_environment() -> dict[str, str]:
+    """What Ecos' program needs and no more: the tbb wheel's lib folder (its libtbb.so.12), and
+    the session's TMPDIR, where it leaves one ecos_ssp_* folder per SSP it loads."""
+    return {"LD_LIBRARY_PATH": str(Path(sys.prefix) / "lib"), **temporary_folder_environment()}
 
 
 def fmpy_values(fmu: Path, sets: dict[str, float], gets: list[str]) -> list[float]:

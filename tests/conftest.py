@@ -21,6 +21,8 @@ rot silently.
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -40,6 +42,38 @@ TIER_MARKERS = {marker for markers in TIERS.values() for marker in markers}
 #: Fixtures that build real FMUs (directly or through another of them): never in tests/unit.
 BUILDING_FIXTURES = {"built", "system_file", "reproduction", "closed_loop_fmu_runs"}
 HERE = Path(__file__).resolve().parent
+#: What a whole run of the suite needs free where pytest keeps its temporary folders (about
+#: 1 GB at its peak, measured; a run on a fuller disk fails in hundreds of places at once).
+FREE_SPACE_NEEDED = 3 * 2**30
+
+
+def free_space_problem(folder: Path, needed: int = FREE_SPACE_NEEDED) -> str | None:
+    """Why the suite cannot run with its temporary folders in folder (one line), or None."""
+    free = shutil.disk_usage(folder).free
+    if free >= needed:
+        return None
+    return f"{folder}: {free / 2**30:.1f} GiB free, the test suite needs {needed / 2**30:.0f} GiB for its temporary folders"
+
+
+def pytest_sessionstart(session) -> None:
+    """Refuse to start on a disk without room for the run: one line, instead of a wall of
+    'No space left on device' errors half-way through."""
+    if problem := free_space_problem(Path(tempfile.gettempdir())):
+        raise pytest.UsageError(problem)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def session_temporary_folder(tmp_path_factory):
+    """Every temporary file of the run inside pytest's own folder, which it removes after a
+    green run (pyproject.toml: tmp_path_retention_policy): ours, fmpy's and pythonfmu's, and
+    what child processes leave behind (Ecos keeps one ecos_ssp_* folder per SSP it loads,
+    a killed child keeps its own)."""
+    folder = tmp_path_factory.mktemp("tmp")
+    patch = pytest.MonkeyPatch()
+    patch.setenv("TMPDIR", str(folder))
+    patch.setattr(tempfile, "tempdir", str(folder))
+    yield folder
+    patch.undo()
 
 
 def tier_of(path: Path) -> str | None:

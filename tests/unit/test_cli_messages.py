@@ -63,9 +63,10 @@ def test_the_references_command_is_refused_before_anything_runs(tmp_path, capsys
 
 
 def test_ci_uses_virtual_environments_of_its_own():
-    """The README's test command in one temporary environment, the floor job in another."""
+    """The README's test command in one temporary environment, the floor job in another, both and
+    every temporary file of the run in one folder that the run removes."""
     script = (ROOT / ".ci" / "run").read_text()
-    assert "rm -rf .venv" not in script and 'venv="$(mktemp -d' in script and 'floor="$(mktemp -d' in script
-    assert "trap 'rm -rf \"$venv\" \"$floor\"' EXIT" in script
+    assert "rm -rf .venv" not in script and 'work="$(mktemp -d' in script and "trap 'rm -rf \"$work\"' EXIT" in script
+    assert 'venv="$work/venv"' in script and 'floor="$work/floor"' in script and 'export TMPDIR="$work/tmp"' in script
     assert "pip install '.[test]' && ruff check . && python -m pytest" in script
     assert "pip install -c \"$floor/constraints.txt\" '.[test-core]'" in script and "python -m pytest tests/unit)" in script
