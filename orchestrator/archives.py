@@ -197,22 +197,13 @@ def _simulation_members(path: Path) -> list[str] | None:
 
 def remove_extracted() -> None:
     """Remove every folder :func:`extracted` made in this process (at exit, or when no
-    FMU is loaded); a forked child leaves its parent's folders alone.  Ctrl-C and
-    SIGTERM wait while it runs (at exit they would leave half a folder and a
-    traceback)."""
-    import signal
-    import threading
+    FMU is loaded); a forked child leaves its parent's folders alone.  A stop signal
+    waits while it runs (at exit it would leave half a folder and a traceback), then
+    takes effect: ignored, it would be lost."""
+    from .stopping import signals_deferred
 
-    main = threading.current_thread() is threading.main_thread()
-    previous = {}
-    if main:
-        for number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-            previous[number] = signal.signal(number, signal.SIG_IGN)
-    try:
+    with signals_deferred():
         for digest, (folder, owner) in list(_EXTRACTED.items()):
             if owner == os.getpid():
                 shutil.rmtree(folder, ignore_errors=True)
             del _EXTRACTED[digest]
-    finally:
-        for number, handler in previous.items():
-            signal.signal(number, handler if handler is not None else signal.SIG_DFL)

@@ -222,6 +222,13 @@ class StopOnSignal(SignalScope):
     def finished(self, error: BaseException | None) -> None:
         pass
 
+    def __exit__(self, exc_type, *rest) -> None:
+        """A signal after the last step (while the FMUs end, the output is closed) still
+        stops: KeyboardInterrupt when the block ends without an exception of its own."""
+        super().__exit__(exc_type, *rest)
+        if exc_type is None:
+            self.raise_if_received()
+
     def raise_if_received(self) -> None:
         """KeyboardInterrupt if a signal came after the last step (nothing checked it)."""
         if self.received is not None:

@@ -10,8 +10,13 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+from contextlib import contextmanager
+from typing import Iterator
 
-__all__ = ["STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "SignalScope", "StopAtOnce", "in_main_thread", "quiet_finalizers"]
+__all__ = [
+    "STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "SignalScope", "StopAtOnce", "in_main_thread", "quiet_finalizers",
+    "signals_deferred",
+]
 
 #: Ctrl-C, SIGTERM and SIGHUP: each stops a command cleanly (exit 130 on the command line).
 STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()))
@@ -77,3 +82,22 @@ class StopAtOnce(SignalScope):
     def _handle(number, frame) -> None:
         STOP_SIGNALS_RECEIVED.append(number)
         raise KeyboardInterrupt(f"stopped by signal {signal.Signals(number).name}")
+
+
+@contextmanager
+def signals_deferred() -> Iterator[None]:
+    """The stop signals wait until the block is done, then take effect with the handlers
+    from before (a clean-up stopped half-way would leave half a folder; one that ignored
+    them would lose the stop).  Only the main thread can do this."""
+    if not in_main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = {number: signal.signal(number, lambda number, frame: caught.append(number)) for number in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler if handler is not None else signal.SIG_DFL)
+        if caught:
+            signal.raise_signal(caught[0])

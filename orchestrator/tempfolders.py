@@ -22,12 +22,12 @@ import logging
 import os
 import re
 import shutil
-import signal
 import tempfile
-import threading
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
+
+from .stopping import signals_deferred
 
 __all__ = [
     "REPORT_BYTES",
@@ -36,7 +36,6 @@ __all__ = [
     "owner_stamp",
     "private_temp_root",
     "remove_tree",
-    "signals_deferred",
     "sweep_up",
 ]
 
@@ -46,7 +45,6 @@ REPORT_BYTES = 10 * 1024 * 1024
 #: <prefix>p<pid>s<start>n<pid namespace>-<random>; the prefix is lower-case words, each ending
 #: in "-" (e.g. "orchestrator-fmu-"), with an optional leading "." for hidden folders.
 STAMPED = re.compile(r"^\.?(?:[a-z0-9_]+-)+p(\d+)s(\d+)n(\d+)-[A-Za-z0-9_]+$")
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: (pid, temporary folder) swept so far: once per process and folder (a forked child, or a
 #: build's private temporary folder, sweeps again).
 _swept: set[tuple[int, str]] = set()
@@ -139,24 +137,6 @@ def sweep_up(folder: str | Path | None = None) -> tuple[int, int]:
         LOG.warning("removed %d temporary folder%s of ended processes from %s (%.0f MB)",
                     removed, "" if removed == 1 else "s", folder, freed / 1e6)
     return removed, freed
-
-
-@contextmanager
-def signals_deferred() -> Iterator[None]:
-    """SIGINT/SIGTERM/SIGHUP wait until the block is done, then take effect (a clean-up
-    stopped half-way would leave half a folder).  Only the main thread can do this."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    caught: list[int] = []
-    previous = {number: signal.signal(number, lambda number, frame: caught.append(number)) for number in STOP_SIGNALS}
-    try:
-        yield
-    finally:
-        for number, handler in previous.items():
-            signal.signal(number, handler if handler is not None else signal.SIG_DFL)
-        if caught:
-            signal.raise_signal(caught[0])
 
 
 def remove_tree(path: Path, attempts: int = 5) -> None:

@@ -42,9 +42,9 @@ TIER_MARKERS = {marker for markers in TIERS.values() for marker in markers}
 #: Fixtures that build real FMUs (directly or through another of them): never in tests/unit.
 BUILDING_FIXTURES = {"built", "system_file", "reproduction", "closed_loop_fmu_runs"}
 HERE = Path(__file__).resolve().parent
-#: What a whole run of the suite needs free where pytest keeps its temporary folders (about
-#: 1 GB at its peak, measured; a run on a fuller disk fails in hundreds of places at once).
-FREE_SPACE_NEEDED = 3 * 2**30
+#: What a whole run of the suite needs free where pytest keeps its temporary folders (2.6 GB
+#: at its peak in a CI run, measured; a run on a fuller disk fails in hundreds of places at once).
+FREE_SPACE_NEEDED = 4 * 2**30
 
 
 def free_space_problem(folder: Path, needed: int = FREE_SPACE_NEEDED) -> str | None:

@@ -19,7 +19,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orchestrator.tempfolders import signals_deferred
+from orchestrator.stopping import signals_deferred
 
 from . import pythonfmu_compat as compat
 from .units import add_units, units_of_slave_module

@@ -18,7 +18,7 @@ from typing import Callable, Sequence
 from .. import __version__, startup_gc
 from ..literals import integer_option, real_option
 from ..protocol import ALGORITHMS, MasterError, OutputFailed, StepFailed
-from ..stopping import STOP_SIGNALS_RECEIVED, quiet_finalizers
+from ..stopping import STOP_SIGNALS, STOP_SIGNALS_RECEIVED, quiet_finalizers
 from .constants import DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME
 from .renamed_environment import adopt_renamed_variables
 
@@ -283,10 +283,6 @@ Exit status: 0 done, 1 the run failed (an FMU's error, or the result file could 
 written), 2 bad input, 130 interrupted (Ctrl-C, SIGTERM, SIGHUP); rows so far are kept.
 """
 
-#: Signals that stop the command like Ctrl-C: a clean stop, exit 130.
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tora-cosim",
@@ -338,7 +334,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     module is imported and again after this returns."""
     STOP_SIGNALS_RECEIVED.clear()
     adopt_renamed_variables()
-    previous = {number: signal.signal(number, _interrupt) for number in (signal.SIGINT, *STOP_SIGNALS)}
+    previous = {number: signal.signal(number, _interrupt) for number in STOP_SIGNALS}
     startup_gc.defer()  # while the command imports what it needs (see orchestrator.startup_gc)
     try:
         return _main(argv)
@@ -380,13 +376,16 @@ def _main(argv: Sequence[str] | None) -> int:
         stream=sys.stderr,
     )
     try:
-        return args.handler(args)
+        code = args.handler(args)
     except KeyboardInterrupt as interruption:
         return _interrupted(args, str(interruption))
     except Exception as error:
         if STOP_SIGNALS_RECEIVED:  # a KeyboardInterrupt that surfaced as another error (an import, an FMU)
             return _interrupted(args, _stopped_by())
         return _failed(args, error)
+    if code == 0 and STOP_SIGNALS_RECEIVED:  # a stop that library code swallowed (caught as another error)
+        return _interrupted(args, _stopped_by())
+    return code
 
 
 def _interrupted(args, reason: str) -> int:

@@ -11,7 +11,8 @@ from typing import Iterator
 
 from ..protocol import Connection
 from ..ssp import SystemSpec, write_ssp
-from ..tempfolders import make_temp_folder, private_temp_root, remove_tree, signals_deferred, sweep_up
+from ..stopping import signals_deferred
+from ..tempfolders import make_temp_folder, private_temp_root, remove_tree, sweep_up
 from .application_system import application_system, jacobi_set
 from .constants import (
     AXES,

@@ -50,7 +50,7 @@ def _run(system: Path, tmp_path: Path, capsys, *more: str) -> tuple[int, str]:
 # -- 2. files from inside the archive only ------------------------------------------------------
 
 @pytest.mark.parametrize("source, reason", [
-    ("/tmp/ToraPlant.fmu", "is an absolute path"),
+    ("{tmp_path}/ToraPlant.fmu", "is an absolute path"),
     ("../ToraPlant.fmu", "leads out of the archive"),
     ("resources/../../ToraPlant.fmu", "leads out of the archive"),
     ("C:/ToraPlant.fmu", "drive letter"),
@@ -59,9 +59,9 @@ def _run(system: Path, tmp_path: Path, capsys, *more: str) -> tuple[int, str]:
 ])
 def test_a_component_source_outside_the_archive_is_refused(system_file, tmp_path, capsys, source, reason):
     """Even when the archive holds an entry of that very name (the host file must not be read)."""
-    target = Path(source.replace("\\", "/")) if source.startswith("/") else None
-    if target is not None:
-        target.write_bytes(b"not read")  # the host file it would have loaded
+    source = source.format(tmp_path=tmp_path.as_posix())
+    if source.startswith("/"):
+        Path(source).write_bytes(b"not read")  # the host file it would have loaded
     plant = zipfile.ZipFile(system_file).read("resources/ToraPlant.fmu")
     edit = _replacing("SystemStructure.ssd", 'source="resources/ToraPlant.fmu"', f'source="{source}"')
     bad = _rewritten(system_file, tmp_path / "bad.ssp", edit=edit, extra=[(source, plant)])
