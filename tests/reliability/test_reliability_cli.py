@@ -147,14 +147,16 @@ def _catches(pid: int, number: int) -> bool:
 
 @pytest.mark.parametrize("signal_number", STOP_SIGNALS, ids=lambda number: signal.Signals(number).name)
 def test_a_stop_signal_in_the_first_moments_exits_130_with_one_line(system_file, tmp_path, signal_number):
-    """From the moment the console script's entry has its handlers (SIGTERM caught: Python
-    itself never catches it), through the imports, parsing and the run's start."""
+    """From the moment the console script's entry has its handlers (SIGTERM and SIGHUP caught,
+    which Python itself never catches; it installs them one after the other), through the
+    imports, parsing and the run's start."""
     for delay in (0, 0.005, 0.02, 0.05, 0.1, 0.2):
         process = subprocess.Popen([sys.executable, str(CONSOLE_SCRIPT), "run", "--system", str(system_file),
                                     "--stop-time", "30", "--no-progress", "--output", str(tmp_path / "r.csv")],
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 30
-        while not _catches(process.pid, signal.SIGTERM) and time.monotonic() < deadline:
+        while not (_catches(process.pid, signal.SIGTERM) and _catches(process.pid, signal.SIGHUP)) \
+                and time.monotonic() < deadline:
             time.sleep(0.0005)
         time.sleep(delay)
         process.send_signal(signal_number)
