@@ -16,7 +16,7 @@ from typing import IO, Sequence
 import numpy as np
 
 from .csvfile import CsvWriter
-from .stopping import STOP_SIGNALS, STOP_SIGNALS_RECEIVED, SignalScope, StopAtOnce
+from .stopping import STOP_SIGNALS, STOP_SIGNALS_RECEIVED, UNANSWERED_STOPS, SignalScope, StopAtOnce
 
 __all__ = ["CsvWriter", "MultiProgress", "ProgressBar", "Recorder", "StepCounter", "StopAtOnce", "StopOnSignal"]
 
@@ -221,6 +221,12 @@ class StopOnSignal(SignalScope):
 
     def finished(self, error: BaseException | None) -> None:
         pass
+
+    def __enter__(self):
+        if UNANSWERED_STOPS:  # a stop before this run that library code swallowed: the run stops at once
+            self.received = UNANSWERED_STOPS[0]
+            UNANSWERED_STOPS.clear()
+        return super().__enter__()
 
     def __exit__(self, exc_type, *rest) -> None:
         """A signal after the last step (while the FMUs end, the output is closed) still

@@ -14,8 +14,8 @@ from contextlib import contextmanager
 from typing import Iterator
 
 __all__ = [
-    "STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "SignalScope", "StopAtOnce", "in_main_thread", "quiet_finalizers",
-    "signals_deferred",
+    "STOP_SIGNALS", "STOP_SIGNALS_RECEIVED", "UNANSWERED_STOPS", "SignalScope", "StopAtOnce", "in_main_thread",
+    "quiet_finalizers", "quiet_swallowed_stops", "signals_deferred",
 ]
 
 #: Ctrl-C, SIGTERM and SIGHUP: each stops a command cleanly (exit 130 on the command line).
@@ -26,6 +26,13 @@ STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP
 #: extension's import (numpy's) or an FMU can surface as another error; a command that
 #: finds a signal here reports an interruption instead.
 STOP_SIGNALS_RECEIVED: list[int] = []
+
+#: Stop signals that a handler answered with a KeyboardInterrupt which library code may
+#: have swallowed: raised inside a weakref callback (importlib's module locks) it is only
+#: reported as unraisable, and raised inside a C extension's own imports it can vanish
+#: without a trace (both seen when SIGHUP met the command line while it imported its modules).
+#: The next StopOnSignal takes such a stop over, so that its run stops at the first step.
+UNANSWERED_STOPS: list[int] = []
 
 
 def quiet_finalizers() -> None:
@@ -39,6 +46,26 @@ def quiet_finalizers() -> None:
 
 def _ignore_unraisable(unraisable: object) -> None:
     """sys.unraisablehook of a stopped process: finalizer errors stay quiet."""
+
+
+@contextmanager
+def quiet_swallowed_stops() -> Iterator[None]:
+    """While the block runs, a KeyboardInterrupt of a stop signal that lands where Python
+    can only report it (a weakref callback, a finalizer) prints no traceback: the stop is
+    in :data:`UNANSWERED_STOPS` and ends the work all the same.  Other unraisable errors
+    are reported as before."""
+    previous = sys.unraisablehook
+
+    def hook(unraisable) -> None:
+        if not (issubclass(unraisable.exc_type, KeyboardInterrupt) and STOP_SIGNALS_RECEIVED):
+            previous(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        if sys.unraisablehook is hook:
+            sys.unraisablehook = previous
 
 
 def in_main_thread() -> bool:

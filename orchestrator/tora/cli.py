@@ -18,7 +18,7 @@ from typing import Callable, Sequence
 from .. import __version__, startup_gc
 from ..literals import integer_option, real_option
 from ..protocol import ALGORITHMS, MasterError, OutputFailed, StepFailed
-from ..stopping import STOP_SIGNALS, STOP_SIGNALS_RECEIVED, quiet_finalizers
+from ..stopping import STOP_SIGNALS, STOP_SIGNALS_RECEIVED, UNANSWERED_STOPS, quiet_finalizers, quiet_swallowed_stops
 from .constants import DEFAULT_BUILD_DIR, DEFAULT_STOP_TIME
 from .renamed_environment import adopt_renamed_variables
 
@@ -325,6 +325,7 @@ def _subparsers(parser: argparse.ArgumentParser) -> dict:
 
 def _interrupt(number, frame) -> None:
     STOP_SIGNALS_RECEIVED.append(number)
+    UNANSWERED_STOPS.append(number)  # until the command ends: library code may swallow the exception
     raise KeyboardInterrupt(f"stopped by signal {signal.Signals(number).name}")
 
 
@@ -333,11 +334,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     work cleans up after.  The console script (:mod:`.entry`) handles them before this
     module is imported and again after this returns."""
     STOP_SIGNALS_RECEIVED.clear()
+    UNANSWERED_STOPS.clear()
     adopt_renamed_variables()
     previous = {number: signal.signal(number, _interrupt) for number in STOP_SIGNALS}
     startup_gc.defer()  # while the command imports what it needs (see orchestrator.startup_gc)
     try:
-        return _main(argv)
+        with quiet_swallowed_stops():
+            return _main(argv)
     except KeyboardInterrupt as interruption:  # before the arguments were understood
         reason = f" ({interruption})" if str(interruption) else ""
         quiet_finalizers()
@@ -350,6 +353,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tora-cosim: interrupted ({_stopped_by()})", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
+        UNANSWERED_STOPS.clear()
         startup_gc.resume(freeze=False)
         for number, handler in previous.items():
             signal.signal(number, handler)

@@ -21,7 +21,7 @@ from orchestrator.master import Execution
 from orchestrator.observers import CsvWriter
 from orchestrator.tora.cli import main
 from tests.cli_runs import cli_streams as _cli
-from tests.paths import ROOT
+from tests.paths import DATA, ROOT
 
 CLI = [sys.executable, "-m", "orchestrator.tora.cli"]
 
@@ -164,6 +164,18 @@ def test_a_stop_signal_in_the_first_moments_exits_130_with_one_line(system_file,
         _, err = process.communicate(timeout=60)
         assert process.returncode == 130 and time.monotonic() - sent < 2, (delay, process.returncode, err)
         assert err.startswith("tora-cosim: interrupted") and len(err.splitlines()) == 1, (delay, err)
+
+
+@pytest.mark.parametrize("place", ["weakref-callback", "elementtree-accelerator"])
+def test_a_stop_that_python_or_a_library_swallows_still_stops_the_run_at_its_first_step(system_file, tmp_path, place):
+    """SIGHUP raised where its KeyboardInterrupt used to vanish (tests/data/inject_stop.py):
+    the run went on to the end and the command exited 0."""
+    completed = subprocess.run([sys.executable, str(DATA / "inject_stop.py"), place, "run", "--system", str(system_file),
+                                "--stop-time", "30", "--no-progress", "--output", str(tmp_path / "r.csv")],
+                               capture_output=True, text=True, timeout=120)
+    err = completed.stderr.strip()
+    assert completed.returncode == 130, (completed.returncode, err)
+    assert err.splitlines() == [err] and "stopped by signal SIGHUP at t = 0.001 s" in err, err
 
 
 def _reproduce(system_file, out: Path, scratch: Path, stop_time: str = "1", **popen) -> subprocess.Popen:

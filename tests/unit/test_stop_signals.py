@@ -1,17 +1,20 @@
 """A stop signal is never lost: not after a run's last step, not while a clean-up waits
 for it to pass, not when library code swallows the KeyboardInterrupt it raised (each
-seen as a `tora-cosim run` that got SIGHUP and still exited 0)."""
+seen as a `tora-cosim run` that got SIGHUP and still exited 0; the places where Python and
+its library swallow one: tests/reliability/test_reliability_cli.py)."""
 
 from __future__ import annotations
 
 import os
 import signal
+import sys
+import weakref
 
 import pytest
 
 from orchestrator import archives
 from orchestrator.observers import StopOnSignal
-from orchestrator.stopping import signals_deferred
+from orchestrator.stopping import STOP_SIGNALS_RECEIVED, UNANSWERED_STOPS, quiet_swallowed_stops, signals_deferred
 from tests.cli_runs import cli_streams
 
 
@@ -73,3 +76,44 @@ def test_a_stop_that_library_code_swallowed_still_ends_the_command_interrupted(t
     monkeypatch.setattr(run_module, "run_and_summarize", swallowing)
     code, _, err = cli_streams(["run", "--output", str(tmp_path / "r.csv")], capsys)
     assert code == 130 and err.splitlines() == [err] and "interrupted (stopped by signal SIGHUP)" in err
+
+
+@pytest.fixture
+def unanswered():
+    """A stop the command line's handler answered with a KeyboardInterrupt that was swallowed."""
+    STOP_SIGNALS_RECEIVED.append(signal.SIGHUP)
+    UNANSWERED_STOPS.append(signal.SIGHUP)
+    yield
+    STOP_SIGNALS_RECEIVED.clear()
+    UNANSWERED_STOPS.clear()
+
+
+def test_the_next_run_takes_a_swallowed_stop_over_and_stops_at_its_first_step(unanswered):
+    with pytest.raises(KeyboardInterrupt, match="SIGHUP at t = 0.001 s"):
+        with StopOnSignal() as guard:
+            guard.stepped(1, 0.001, None)
+    assert UNANSWERED_STOPS == []  # taken over once: a later run is not stopped for it again
+    with StopOnSignal() as later:
+        later.stepped(1, 0.001, None)
+
+
+def test_a_swallowed_stop_in_a_weakref_callback_prints_no_traceback(unanswered, monkeypatch):
+    reported = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda unraisable: reported.append(unraisable.exc_type))
+
+    class Thing:
+        pass
+
+    def stopped(reference):
+        raise KeyboardInterrupt("stopped by signal SIGHUP")
+
+    def fails(reference):
+        raise ValueError("a real error in a callback")
+
+    before = sys.unraisablehook
+    with quiet_swallowed_stops():
+        things = [Thing(), Thing()]
+        references = [weakref.ref(things[0], stopped), weakref.ref(things[1], fails)]
+        things.clear()
+    assert [reference() for reference in references] == [None, None]
+    assert reported == [ValueError] and sys.unraisablehook is before
