@@ -119,8 +119,7 @@ def compare(
                 progress=progress,
                 progress_label=f"{variant.label:>27} ",
                 observers=[guard],
-            )
-        guard.raise_if_received()
+            )  # a signal after the last step: StopOnSignal raises as the block ends
         tables[variant.key] = cycle_table(pd.read_csv(output))
     result = comparison_metrics(tables)
     result["claim"] = comparison_claim(result)
